@@ -14,5 +14,9 @@ endif()
 if(CUP_BUILD_BENCH)
     find_package(benchmark REQUIRED)
 endif()
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Ceres REQUIRED)
+# Shot files (daemon/storage.cmake). HDF5::HDF5 covers C and C++; FindHDF5 needs C enabled.
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+# Shot files' chunks are deflated by cupd itself (a faster strategy than HDF5's filter uses).
+find_package(ZLIB REQUIRED)

@@ -38,6 +38,7 @@ add_library(cup_core STATIC
     src/analysis/model_fit_covariance.cpp
     src/analysis/model_fit_report.cpp
     src/analysis/model_fit_stages.cpp
+    src/analysis/shot_analysis.cpp
 )
 add_library(cup::core ALIAS cup_core)
 target_include_directories(cup_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -1,5 +1,6 @@
 # cup_daemon: the server, sessions and roles, event bus, jobs, shots, storage, config; and cupd.
 file(READ ${CMAKE_SOURCE_DIR}/config/sim.json CUP_SIM_CONFIG_TEXT)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/config/sim.json)
 configure_file(embedded_config.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_config.h @ONLY)
 
 add_library(cup_daemon STATIC
@@ -10,13 +11,26 @@ add_library(cup_daemon STATIC
     src/event_bus.cpp
     src/server.cpp
     src/system_methods.cpp
+    src/jobs/job_runner.cpp
+    src/lab/device_json.cpp
+    src/lab/lab.cpp
+    src/lab/source_state.cpp
+    src/methods/device_methods.cpp
+    src/methods/instrument_methods.cpp
+    src/methods/shot_methods.cpp
+    src/methods/sim_methods.cpp
+    src/shot/acquisition.cpp
+    src/shot/calibration_store.cpp
+    src/shot/shot_pipeline.cpp
 )
 add_library(cup::daemon ALIAS cup_daemon)
 target_include_directories(cup_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                       PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_compile_definitions(cup_daemon PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
-target_link_libraries(cup_daemon PUBLIC cup::proto cup::core Threads::Threads
-                      PRIVATE spdlog::spdlog cup::warnings)
+target_link_libraries(cup_daemon PUBLIC cup::proto cup::core cup::drivers Threads::Threads
+                      PRIVATE cup::sim spdlog::spdlog opencv_core opencv_imgcodecs cup::warnings)
+# HDF5 shot files and the npy/png encodings (daemon/src/storage/).
+include(${CMAKE_CURRENT_SOURCE_DIR}/storage.cmake OPTIONAL)
 
 add_executable(cupd src/main.cpp)
 target_link_libraries(cupd PRIVATE cup::daemon CLI11::CLI11 spdlog::spdlog cup::warnings)

@@ -12,3 +12,12 @@ include(stage.cmake)
 include(dmd.cmake)
 include(camera.cmake)
 include(streak.cmake)
+
+# The `devices` block of a daemon config → the drivers above (strict JSON, keys named in errors).
+target_sources(cup_drivers PRIVATE
+    src/device_config.cpp
+    src/device_config_fields.cpp
+    src/device_config_make.cpp
+    src/device_config_stage.cpp
+)
+target_link_libraries(cup_drivers PUBLIC nlohmann_json::nlohmann_json)

@@ -21,3 +21,5 @@ include(stage.cmake)
 include(dmd.cmake)
 include(camera.cmake)
 include(streak.cmake)
+# The simulated lab as one piece (SimLab), and cupd-sim, which runs it as its own process.
+include(lab.cmake)

@@ -14,5 +14,6 @@ inline constexpr int kExitBadInput = 2;
 void addSciCommand(CLI::App& app, int* exitCode);
 void addCupCommand(CLI::App& app, int* exitCode);
 void addLightSpringCommand(CLI::App& app, int* exitCode);
+void addLightSpringMatrixCommand(CLI::App& app, int* exitCode);
 
 }  // namespace cup::bench

@@ -38,13 +38,17 @@ int runLightSpring(const LightSpringOptions& o) {
         {"recon_omega_deg_per_ps", number(r.reconOmegaDegPerPs)},
         {"recon_relative_error", number(r.reconRelativeError)},
         {"fit_omega_deg_per_ps", number(r.fitOmegaDegPerPs)},
+        {"fit_omega_stderr_deg_per_ps", number(r.fitStderrDegPerPs)},
+        {"fit_trusted", r.fitTrusted},
         {"petals", r.petals},
+        {"recon_petals", r.reconPetals},
         {"direction", r.direction},
         {"psnr_db", number(r.psnrDb)},
         {"reduced_chi2", number(r.reducedChi2Roi)},
         {"reduced_chi2_all", number(r.reducedChi2All)},
         {"seconds", r.reconstructionSeconds},
         {"fit_seconds", r.fitSeconds},
+        {"analysis_cpu_seconds", r.analysisCpuSeconds},
         {"calibration", {{"psf_sigma_px", r.psfSigmaPx},
                          {"mask_shift_px", {r.maskShiftColumnsPx, r.maskShiftRowsPx}},
                          {"mask_correlation", r.maskCorrelation}}},
@@ -56,6 +60,23 @@ int runLightSpring(const LightSpringOptions& o) {
         {"seed", o.seed},
         {"threads", omp_get_max_threads()},
         {"warnings", r.warnings},
+    };
+    nlohmann::json parameters = nlohmann::json::object();
+    for (const auto& p : r.fitParameters) {
+        parameters[p.name] = {{"value", number(p.value)}, {"stderr", number(p.standardError)}};
+    }
+    out["fit_parameters"] = parameters;
+    const sim::ShotTruth& t = r.truth;
+    out["truth"] = {
+        {"true_delay_fs", units::secondsToFs(t.trueDelay)},
+        {"petal_phase", t.petalPhase},
+        {"pulse_centre_ps", units::secondsToPs(t.pulseCentre)},
+        {"ellipticity", t.ellipticity},
+        {"ellipticity_axis", t.ellipticityAxis},
+        {"arm1_centre_px", {t.arm1CentreColumn, t.arm1CentreRow}},
+        {"arm2_centre_px", {t.arm2CentreColumn, t.arm2CentreRow}},
+        {"arm_radii_px", {t.arm1RadiusPx, t.arm2RadiusPx}},
+        {"arm2_amplitude_ratio", t.arm2AmplitudeRatio},
     };
     if (o.json) {
         std::cout << out.dump() << "\n";
@@ -99,6 +120,8 @@ void addLightSpringCommand(CLI::App& app, int* exitCode) {
     cmd->add_option("--algorithm", o->algorithm, "gap-tv | admm-tv")->capture_default_str();
     cmd->add_option("--iterations", o->iterations, "solver iterations")->capture_default_str();
     cmd->add_option("--tv-weight", o->tvWeight, "TV weight (data normalised)")
+        ->capture_default_str();
+    cmd->add_option("--fit-threads", o->fitThreads, "threads of the model fit")
         ->capture_default_str();
     cmd->add_flag("--json", o->json, "print one JSON object");
     cmd->callback([o, exitCode] {

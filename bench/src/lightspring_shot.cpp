@@ -4,13 +4,14 @@
 #include <chrono>
 #include <cmath>
 
+#include <sys/resource.h>
+
 #include <cup/core/calibration.h>
 #include <cup/core/cup_operator.h>
 #include <cup/core/lightspring.h>
 #include <cup/core/mask.h>
 #include <cup/core/metrics.h>
-#include <cup/core/model_fit.h>
-#include <cup/core/rotation_analysis.h>
+#include <cup/core/shot_analysis.h>
 #include <cup/core/solver.h>
 #include <cup/core/units.h>
 #include <cup/sim/world.h>
@@ -45,6 +46,10 @@ Status validateOptions(const LightSpringOptions& o) {
     if (o.calibrationFrames < 1 || o.calibrationFrames > 256) {
         return Error::invalidParams("calibration_frames", "1 to 256",
                                     static_cast<std::int64_t>(o.calibrationFrames));
+    }
+    if (o.fitThreads < 1 || o.fitThreads > 256) {
+        return Error::invalidParams("fit_threads", "1 to 256",
+                                    static_cast<std::int64_t>(o.fitThreads));
     }
     return ok();
 }
@@ -83,8 +88,8 @@ Expected<Calibrations> calibrate(sim::World& world, const Image& nominal, bool u
     c.dark = dark->mean;
 
     c.mask = nominal;
-    if (config.ideal || !useCalibrated) return c;  // nothing blurred or shifted to calibrate
-
+    // The ideal world has no blur by definition, and the fit must know it (see analyzeShot).
+    if (config.ideal) return c;
     streak.shutterOpen = true;
     streak.mode = sim::StreakMode::kFocus;
     CUP_TRY(world.setStreak(streak));
@@ -99,6 +104,7 @@ Expected<Calibrations> calibrate(sim::World& world, const Image& nominal, bool u
     auto psf = core::estimatePsf(*pointImage);
     if (!psf) return fail(std::move(psf).error());
     c.psfSigmaPx = psf->sigmaPx;
+    if (!useCalibrated) return c;
 
     CUP_TRY(world.setIllumination(sim::Illumination::uniform()));
     auto flat = average(world, frames);
@@ -119,8 +125,15 @@ Expected<Calibrations> calibrate(sim::World& world, const Image& nominal, bool u
     return c;
 }
 
-double relative(double value, double reference) {
-    return reference != 0 ? (value - reference) / std::abs(reference) : value;
+// CPU time of every thread of the process: on a machine shared with other work the wall time
+// of a 2-thread fit is inflated by waiting for the cores, its CPU time much less.
+double processCpuSeconds() {
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    const auto seconds = [](const timeval& t) {
+        return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
+    };
+    return seconds(usage.ru_utime) + seconds(usage.ru_stime);
 }
 
 }  // namespace
@@ -149,7 +162,6 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
 
     LightSpringOutcome out;
     out.theoryOmegaDegPerPs = units::radPerSecondToDegPerPs(theory->omega);
-    out.warnings = theory->warnings;
 
     auto nominal = core::randomBinaryMask(config.geometry.height, config.geometry.width,
                                           kDmdMaskSeed);
@@ -170,6 +182,7 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     if (!raw) return fail(std::move(raw).error());
     const sim::ShotTruth truth = world.lastShot()->truth;
     out.trueOmegaDegPerPs = units::radPerSecondToDegPerPs(truth.omega);
+    out.truth = truth;
     auto measurement = core::subtractDark(*raw, calibration->dark);
     if (!measurement) return fail(std::move(measurement).error());
 
@@ -207,75 +220,47 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
         out.psnrDb = std::nan("");
     }
 
-    // Route 1: angles on the reconstructed frames.
-    core::RotationAnalysisOptions analysisOptions;
-    analysisOptions.frameInterval = frameInterval;
-    analysisOptions.expectedPetals = std::abs(o.l1 - o.l2);
-    auto rotation = core::analyzeRotation(cube, analysisOptions);
-    core::ModelFitStart start;
-    if (rotation) {
-        out.reconOmegaDegPerPs = units::radPerSecondToDegPerPs(rotation->omega);
-        out.reconRelativeError = relative(out.reconOmegaDegPerPs, out.theoryOmegaDegPerPs);
-        out.petals = rotation->petals;
-        out.direction = std::string(core::directionName(rotation->direction));
-        start.omega = rotation->omega;
-        start.centreX = rotation->centre.x;
-        start.centreY = rotation->centre.y;
-        for (const auto& w : rotation->warnings) out.warnings.push_back("reconstruction: " + w);
-    } else {
-        out.reconOmegaDegPerPs = std::nan("");
-        out.reconRelativeError = std::nan("");
-        out.warnings.push_back("reconstruction route failed: " + rotation.error().message);
-    }
-
-    // Route 2: the model fitted to the raw frame.
+    // Both routes, as the daemon runs them.
     const sim::WorldConfig& effective = world.config();
-    core::ModelFitInput fit;
-    fit.measurement = *measurement;
-    fit.mask = calibration->mask;
-    fit.geometry = {config.geometry.frames, 1.0, frameInterval};
-    fit.source = source;
-    fit.noise = {effective.sensor.gainAduPerE, effective.sensor.excessNoiseFactor,
-                 std::max(effective.sensor.readNoiseE, 0.5)};
-    fit.start = start;
-    if (calibration->psfSigmaPx > 0) fit.start.blurSigma = calibration->psfSigmaPx;
+    core::ShotAnalysisInput analysis;
+    analysis.measurement = &*measurement;
+    analysis.mask = &calibration->mask;
+    analysis.reconstruction = &cube;
+    analysis.source = source;
+    analysis.commandedDelay = units::fsToSeconds(o.delayFs);
+    analysis.frames = config.geometry.frames;
+    analysis.shearPixelsPerFrame = 1.0;
+    analysis.frameInterval = frameInterval;
+    // The ideal world has no read noise; a floor keeps the empty pixels' weights finite.
+    analysis.noise = {effective.sensor.gainAduPerE, effective.sensor.excessNoiseFactor,
+                      std::max(effective.sensor.readNoiseE, 0.5)};
+    analysis.psfSigmaPx = calibration->psfSigmaPx;
     const float darkPeak = *std::max_element(calibration->dark.data(),
                                              calibration->dark.data() + calibration->dark.size());
-    fit.options.saturationAdu = 65535.0 - darkPeak - 1.0;
-    fit.options.predictMeasurement = false;
-    auto fitted = core::fitLightSpring(fit);
-    if (fitted) {
-        out.fitOmegaDegPerPs = units::radPerSecondToDegPerPs(fitted->omega);
-        out.reducedChi2Roi = fitted->reducedChi2Roi;
-        out.reducedChi2All = fitted->reducedChi2All;
-        out.fitSeconds = fitted->seconds;
-        for (const auto& w : fitted->warnings) out.warnings.push_back("model fit: " + w);
-    } else {
-        out.fitOmegaDegPerPs = std::nan("");
-        out.warnings.push_back("model fit failed: " + fitted.error().message);
-    }
-
-    if (fitted && fitted->trusted) {
-        out.method = "model-fit";
-        out.omegaDegPerPs = out.fitOmegaDegPerPs;
-        out.omegaStderrDegPerPs = units::radPerSecondToDegPerPs(fitted->omegaStandardError);
-        const double stillBelow = std::max(3 * out.omegaStderrDegPerPs, 0.02);
-        out.direction = std::abs(out.omegaDegPerPs) < stillBelow
-                            ? "still"
-                            : (out.omegaDegPerPs > 0 ? "ccw" : "cw");
-    } else {
-        out.method = "reconstruction";
-        out.omegaDegPerPs = out.reconOmegaDegPerPs;
-        out.omegaStderrDegPerPs =
-            rotation ? units::radPerSecondToDegPerPs(rotation->omegaStderr) : std::nan("");
-        out.warnings.push_back("the model fit is not trusted: Ω comes from the reconstructed "
-                               "frames, which are biased by several per cent");
-        if (!rotation || !rotation->confident) {
-            out.warnings.push_back("the reconstruction route is not confident either: no "
-                                   "reliable Ω in this shot");
-        }
-    }
-    out.relativeError = relative(out.omegaDegPerPs, out.theoryOmegaDegPerPs);
+    analysis.saturationAdu = 65535.0 - darkPeak - 1.0;
+    analysis.fitThreads = o.fitThreads;
+    const double cpuBefore = processCpuSeconds();
+    auto analysed = core::analyzeShot(analysis);
+    out.analysisCpuSeconds = processCpuSeconds() - cpuBefore;
+    if (!analysed) return fail(std::move(analysed).error());
+    const core::ShotAnalysis& a = *analysed;
+    out.warnings.insert(out.warnings.end(), a.warnings.begin(), a.warnings.end());
+    out.method = a.method;
+    out.omegaDegPerPs = a.omegaDegPerPs;
+    out.omegaStderrDegPerPs = a.omegaStderrDegPerPs;
+    out.relativeError = a.relativeError;
+    out.fitOmegaDegPerPs = a.fitOmegaDegPerPs.value_or(std::nan(""));
+    out.fitStderrDegPerPs = a.fitStderrDegPerPs.value_or(std::nan(""));
+    out.fitTrusted = a.fitTrusted;
+    out.reconOmegaDegPerPs = a.reconOmegaDegPerPs.value_or(std::nan(""));
+    out.reconRelativeError = a.reconRelativeError.value_or(std::nan(""));
+    out.petals = a.petals;
+    out.reconPetals = a.reconPetals;
+    out.direction = a.direction;
+    out.reducedChi2Roi = a.reducedChi2Roi;
+    out.reducedChi2All = a.reducedChi2All;
+    out.fitSeconds = a.fitSeconds;
+    out.fitParameters = a.parameters;
     return out;
 }
 

@@ -7,6 +7,8 @@
 #include <vector>
 
 #include <cup/core/expected.h>
+#include <cup/core/model_fit.h>
+#include <cup/sim/world.h>
 
 namespace cup::bench {
 
@@ -28,6 +30,7 @@ struct LightSpringOptions {
     int iterations = 60;
     double tvWeight = 0.05;
     int calibrationFrames = 8;
+    int fitThreads = 2;
     bool json = false;
 };
 
@@ -37,22 +40,28 @@ struct LightSpringOutcome {
     double omegaDegPerPs = 0;      // reported (the trusted route)
     double omegaStderrDegPerPs = 0;
     double relativeError = 0;      // reported vs theory
-    std::string method;            // model-fit | reconstruction
-    double fitOmegaDegPerPs = 0;
+    std::string method;            // model-fit | reconstruction | none (then Ω is NaN)
+    double fitOmegaDegPerPs = 0;   // NaN when the fit failed
+    double fitStderrDegPerPs = 0;
+    bool fitTrusted = false;
     double reconOmegaDegPerPs = 0;
     double reconRelativeError = 0;
     int petals = 0;
+    int reconPetals = 0;  // the reconstruction route's own count
     std::string direction;
     double psnrDb = 0;
     double reducedChi2Roi = 0;
     double reducedChi2All = 0;
     double reconstructionSeconds = 0;
     double fitSeconds = 0;
+    double analysisCpuSeconds = 0;  // CPU time of both routes' analysis, all threads
     double psfSigmaPx = 0;
     double maskShiftRowsPx = 0;
     double maskShiftColumnsPx = 0;
     double maskCorrelation = 0;
     std::vector<std::string> warnings;
+    std::vector<core::FittedParameter> fitParameters;
+    sim::ShotTruth truth;  // what the world did, to hold the fitted parameters against
 };
 
 Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& options);

@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
     cup::bench::addSciCommand(app, &exitCode);
     cup::bench::addCupCommand(app, &exitCode);
     cup::bench::addLightSpringCommand(app, &exitCode);
+    cup::bench::addLightSpringMatrixCommand(app, &exitCode);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

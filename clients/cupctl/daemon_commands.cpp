@@ -1,94 +1,46 @@
-// The cupctl commands that talk to cupd: status, methods, call, events.
+// The cupctl commands about the daemon itself: status, methods, call, events.
 #include <cstdio>
 #include <iostream>
 #include <memory>
 
-#include <nlohmann/json.hpp>
-
-#include <cup/client/rpc_client.h>
-
 #include "commands.h"
+#include "output.h"
+#include "session.h"
 
 namespace cup::cupctl {
-
-namespace {
-
-using client::Json;
-using client::RpcClient;
-
-int exitFor(const Error& e) {
-    // Bad requests are the user's input; everything else is a failure to do the job.
-    return e.code == ErrorCode::kInvalidParams || e.code == ErrorCode::kMethodNotFound
-               ? kExitBadInput
-               : kExitFailure;
-}
-
-int report(const std::string& what, const Error& e) {
-    std::cerr << "cupctl " << what << ": " << e.describe() << " [" << errorCodeName(e.code) << " "
-              << static_cast<int>(e.code) << "]\n";
-    return exitFor(e);
-}
-
-Expected<RpcClient> connect(const Target& target) {
-    if (!target.unixPath.empty()) return RpcClient::connectUnix(target.unixPath);
-    std::string host = "127.0.0.1";
-    std::uint16_t port = 7287;
-    if (!target.connect.empty()) {
-        const auto colon = target.connect.rfind(':');
-        if (colon == std::string::npos) {
-            return Error::invalidParams("--connect", "HOST:PORT", target.connect);
-        }
-        host = target.connect.substr(0, colon);
-        try {
-            port = static_cast<std::uint16_t>(std::stoi(target.connect.substr(colon + 1)));
-        } catch (const std::exception&) {
-            return Error::invalidParams("--connect", "HOST:PORT", target.connect);
-        }
-    }
-    return RpcClient::connectTcp(host, port);
-}
-
-int callAndPrint(const Target& target, const std::string& method, const Json& params,
-                 bool json) {
-    auto c = connect(target);
-    if (!c) return report(method, c.error());
-    auto result = c->call(method, params);
-    if (!result) return report(method, result.error());
-    std::cout << (json ? result->dump() : result->dump(2)) << "\n";
-    return kExitOk;
-}
-
-}  // namespace
 
 void addDaemonCommands(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCode) {
     auto json = std::make_shared<bool>(false);
     CLI::App* status = app.add_subcommand("status", "What the daemon is doing (system.status)");
     status->add_flag("--json", *json, "one line of JSON");
-    status->callback([=] { *exitCode = callAndPrint(*target, "system.status", {}, *json); });
+    status->callback([=] {
+        *exitCode = runWithSession(*target, "status", [&](Session& s) -> Status {
+            auto result = s.call("system.status");
+            if (!result) return fail(std::move(result).error());
+            std::cout << (*json ? result->dump() : result->dump(2)) << "\n";
+            return ok();
+        });
+    });
 
     CLI::App* methods = app.add_subcommand("methods", "Every method the daemon offers");
     methods->callback([=] {
-        auto c = connect(*target);
-        if (!c) {
-            *exitCode = report("methods", c.error());
-            return;
-        }
-        auto list = c->call("system.methods");
-        if (!list) {
-            *exitCode = report("methods", list.error());
-            return;
-        }
-        for (const auto& m : *list) {
-            std::printf("%-24s %-9s %s\n", m["name"].get<std::string>().c_str(),
-                        m["role"].get<std::string>().c_str(),
-                        m["description"].get<std::string>().c_str());
-        }
-        *exitCode = kExitOk;
+        *exitCode = runWithSession(*target, "methods", [&](Session& s) -> Status {
+            auto list = s.call("system.methods");
+            if (!list) return fail(std::move(list).error());
+            for (const auto& m : *list) {
+                if (!m.is_object()) continue;
+                std::printf("%-24s %-9s %s\n", scalar(m.value("name", Json())).c_str(),
+                            scalar(m.value("role", Json())).c_str(),
+                            scalar(m.value("description", Json())).c_str());
+            }
+            return ok();
+        });
     });
 
     auto method = std::make_shared<std::string>();
     auto params = std::make_shared<std::string>();
-    CLI::App* call = app.add_subcommand("call", "Call any method: cupctl call METHOD [JSON-PARAMS]");
+    CLI::App* call =
+        app.add_subcommand("call", "Call any method: cupctl call METHOD [JSON-PARAMS]");
     call->add_option("method", *method, "method name, e.g. system.info")->required();
     call->add_option("params", *params, "params as a JSON object or array");
     call->add_flag("--json", *json, "one line of JSON");
@@ -97,37 +49,43 @@ void addDaemonCommands(CLI::App& app, const std::shared_ptr<Target>& target, int
         if (!params->empty()) {
             p = Json::parse(*params, nullptr, false);
             if (p.is_discarded() || !(p.is_object() || p.is_array())) {
-                *exitCode = report("call", Error::invalidParams("params", "a JSON object or array",
-                                                                *params));
+                *exitCode = report("call", localError(ErrorCode::kInvalidParams,
+                                                      "params must be a JSON object or array, "
+                                                      "e.g. '{\"name\":\"stage\"}'; got " +
+                                                          *params));
                 return;
             }
         }
-        *exitCode = callAndPrint(*target, *method, p, *json);
+        *exitCode = runWithSession(*target, "call " + *method, [&](Session& s) -> Status {
+            auto result = s.call(*method, p, kLongWait);
+            if (!result) return fail(std::move(result).error());
+            std::cout << (*json ? result->dump() : result->dump(2)) << "\n";
+            return ok();
+        });
     });
 
     auto topics = std::make_shared<std::vector<std::string>>();
-    CLI::App* events = app.add_subcommand("events", "Follow the event stream (Ctrl-C to stop)");
+    CLI::App* events = app.add_subcommand(
+        "events", "Follow the event stream, one JSON line per event (Ctrl-C to stop)");
     events->add_option("topics", *topics, "topics to follow (default: all)");
     events->callback([=] {
-        auto c = connect(*target);
-        if (!c) {
-            *exitCode = report("events", c.error());
-            return;
-        }
-        Json wanted = topics->empty() ? Json::array({"*"}) : Json(*topics);
-        if (auto sub = c->call("events.subscribe", Json{{"topics", wanted}}); !sub) {
-            *exitCode = report("events", sub.error());
-            return;
-        }
-        for (;;) {
-            auto e = c->nextEvent(client::Milliseconds(3600 * 1000));
-            if (!e) {
-                if (e.error().code == ErrorCode::kTimeout) continue;
-                *exitCode = report("events", e.error());
-                return;
+        *exitCode = runWithSession(*target, "events", [&](Session& s) -> Status {
+            const Json wanted = topics->empty() ? Json::array({"*"}) : Json(*topics);
+            auto sub = s.call("events.subscribe", Json{{"topics", wanted}});
+            if (!sub) return fail(std::move(sub).error());
+            for (;;) {
+                // An idle stream is no failure: keep waiting, whatever --timeout says.
+                auto e = s.nextEvent(Seconds(3600));
+                if (!e) {
+                    if (client::isTransportError(e.error()) &&
+                        e.error().code == ErrorCode::kTimeout) {
+                        continue;
+                    }
+                    return fail(std::move(e).error());
+                }
+                std::cout << e->value("params", Json()).dump() << std::endl;
             }
-            std::cout << (*e)["params"].dump() << std::endl;
-        }
+        });
     });
 }
 

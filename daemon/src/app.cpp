@@ -2,6 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include "shot/acquisition.h"
+#include "shot/shot_pipeline.h"
+
 namespace cup::daemon {
 
 App::App(DaemonConfig config) : config_(std::move(config)) {
@@ -9,6 +12,12 @@ App::App(DaemonConfig config) : config_(std::move(config)) {
     registerAccessMethods();
     registerEventMethods();
     registerTheoryMethods();
+    registerDeviceMethods();
+    registerInstrumentMethods();
+    registerCalibrationMethods();
+    registerShotMethods();
+    registerJobMethods();
+    if (!config_.sim.is_null()) registerSimMethods();
 }
 
 App::~App() { stop(); }
@@ -22,18 +31,84 @@ Status App::start() {
         if (!token) return fail(std::move(token).error());
         token_ = std::move(*token);
     }
+
+    auto store = ShotStore::open(config_.dataDir);
+    if (!store) return fail(std::move(store).error());
+    store_ = std::move(*store);
+    const StoreOpenReport& report = store_->openReport();
+    for (const auto& f : report.incomplete) {
+        spdlog::warn("a half-written shot file was found (a crash while saving?): {} — moved "
+                     "aside, not listed as a shot", f);
+    }
+    for (const auto& f : report.unreadable) spdlog::warn("unreadable shot file, not listed: {}", f);
+
+    auto lab = Lab::open(config_, bus_);
+    if (!lab) return fail(std::move(lab).error());
+    lab_ = std::move(*lab);
+    acquisition_ = std::make_unique<Acquisition>(*lab_, calibrations_, bus_);
+    pipeline_ = std::make_unique<ShotPipeline>(*lab_, *acquisition_, calibrations_, store_.get(),
+                                               bus_, config_);
+    jobs_ = std::make_unique<JobRunner>(config_.queueJobs, config_.maxQueue);
+    lab_->connectAll();
+    if (lab_->camera() && lab_->camera()->state() == drivers::DeviceState::kReady) {
+        if (auto configured = acquisition_->configureCameraForCup(); !configured) {
+            spdlog::warn("camera: could not set the CUP region of interest: {}",
+                         configured.error().message);
+        }
+    }
+
     ServerOptions options;
     options.tcpHost = config_.listenHost;
     options.tcpPort = config_.listenPort;
     options.unixPath = config_.unixSocket;
     options.lineLimit = config_.lineLimitBytes;
     options.eventQueue = config_.eventQueue;
+    options.socketSendBuffer = config_.socketSendBuffer;
     options.trusted = std::move(*trusted);
     server_ = std::make_unique<Server>(std::move(options), methods_, lock_, bus_);
     CUP_TRY(server_->start());
-    spdlog::info("cupd {} listening on {}:{}{}", kVersion, config_.listenHost, server_->tcpPort(),
-                 config_.unixSocket.empty() ? "" : " and " + config_.unixSocket);
+    spdlog::info("cupd {} listening on {}:{}{} ({} shots in {})", kVersion, config_.listenHost,
+                 server_->tcpPort(),
+                 config_.unixSocket.empty() ? "" : " and " + config_.unixSocket, report.shots,
+                 config_.dataDir);
+
+    if (lab_->simulated() && config_.calibrateAtStart) {
+        // In the simulated lab the daemon controls the illumination, so it can calibrate as a
+        // lab does at the start of a day; a shot right after start then uses the measured mask.
+        auto submitted = jobs_->submit({"calibrate.startup", Json::object(),
+                                        [this](JobContext& job) -> Expected<Json> {
+                                            Json all;
+                                            CUP_ASSIGN(all["dark"], acquisition_->calibrateDark(16, job.stop));
+                                            CUP_ASSIGN(all["psf"], acquisition_->calibratePsf(16, job.stop));
+                                            CUP_ASSIGN(all["mask"], acquisition_->calibrateMask(16, job.stop));
+                                            return all;
+                                        },
+                                        [this](const Expected<Json>& r) {
+                                            if (r) {
+                                                spdlog::info("start-up calibration done: PSF σ {:.3f} px, mask correlation {:.4f}",
+                                                             (*r)["psf"].value("sigma_px", 0.0),
+                                                             (*r)["mask"].value("correlation_with_nominal", 0.0));
+                                                bus_.publish("calibration.done", *r);
+                                            } else {
+                                                spdlog::warn("start-up calibration failed: {}", r.error().message);
+                                            }
+                                        },
+                                        /*othersWait=*/true});
+        if (!submitted) spdlog::warn("start-up calibration not run: {}", submitted.error().message);
+    }
+    heartbeat_ = std::thread([this] { heartbeat(); });
     return ok();
+}
+
+void App::heartbeat() {
+    std::unique_lock lock(heartbeatMutex_);
+    while (!heartbeatCv_.wait_for(lock, config_.heartbeatInterval, [this] { return heartbeatStop_; })) {
+        lock.unlock();
+        const double uptime = std::chrono::duration<double>(std::chrono::steady_clock::now() - startedAt_).count();
+        Json snapshot = statusSnapshot();
+        bus_.publish("heartbeat", {{"uptime_s", uptime}, {"state", snapshot["state"]}});
+        lock.lock();
+    }
 }
 
 void App::requestShutdown() {
@@ -50,10 +125,57 @@ void App::waitForShutdown() {
 }
 
 void App::stop() {
+    {
+        std::lock_guard lock(heartbeatMutex_);
+        heartbeatStop_ = true;
+    }
+    heartbeatCv_.notify_all();
+    if (heartbeat_.joinable()) heartbeat_.join();
+    // The running job (a shot being saved) ends first, and its reply still goes out.
+    if (jobs_) jobs_->shutdown();
     if (server_) server_->stop();
     server_.reset();
+    jobs_.reset();
+    pipeline_.reset();
+    acquisition_.reset();
+    lab_.reset();
+    store_.reset();
 }
 
 std::uint16_t App::tcpPort() const { return server_ ? server_->tcpPort() : 0; }
+
+Json App::statusSnapshot() const {
+    Json job = nullptr;
+    std::size_t depth = 0;
+    if (jobs_) {
+        if (auto current = jobs_->current()) job = *current;
+        depth = jobs_->queueDepth();
+    }
+    Json devices = lab_ ? lab_->deviceStates() : Json::object();
+    bool fault = false;
+    for (const auto& [name, state] : devices.items()) fault = fault || state == "fault";
+    return {{"state", !job.is_null() ? "busy" : (fault ? "fault" : "idle")},
+            {"job", job},
+            {"queue_depth", depth},
+            {"devices", devices}};
+}
+
+Expected<Json> App::runJob(CallContext& ctx, std::string kind, Json params, bool wait,
+                           JobWork work, std::function<void(const Expected<Json>&)> after) {
+    Reply reply = wait ? ctx.defer() : Reply();
+    auto submitted = jobs_->submit(
+        {kind, params, std::move(work),
+         [reply, after = std::move(after)](const Expected<Json>& outcome) {
+             if (after) after(outcome);
+             if (reply) reply(outcome);
+         }});
+    if (!submitted) {
+        if (wait) {
+            ctx.deferred = false;  // answer now
+        }
+        return fail(std::move(submitted).error());
+    }
+    return Json{{"job_id", *submitted}};
+}
 
 }  // namespace cup::daemon

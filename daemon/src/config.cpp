@@ -66,7 +66,7 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
     }
     CUP_TRY(onlyKnownKeys(doc, "",
                           {"listen", "unix_socket", "data_dir", "log_level", "access", "jobs",
-                           "limits", "sim", "devices", "source", "$comment"}));
+                           "limits", "sim", "devices", "source", "cup", "simulator", "$comment"}));
     DaemonConfig c;
     c.path = origin;
     c.effective = doc;
@@ -131,7 +131,19 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
     if (doc.contains("limits")) {
         const Json& l = doc["limits"];
         CUP_TRY(expectType(l, "limits", Json::value_t::object, "an object"));
-        CUP_TRY(onlyKnownKeys(l, "limits", {"line_bytes", "event_queue", "max_iterations"}));
+        CUP_TRY(onlyKnownKeys(l, "limits", {"line_bytes", "event_queue", "max_iterations", "heartbeat_ms",
+                                             "socket_send_buffer_bytes"}));
+        if (l.contains("socket_send_buffer_bytes")) {
+            CUP_TRY(expectType(l["socket_send_buffer_bytes"], "limits.socket_send_buffer_bytes",
+                               Json::value_t::number_unsigned, "a whole number of bytes (0: the kernel's)"));
+            c.socketSendBuffer = l["socket_send_buffer_bytes"].get<std::size_t>();
+        }
+        if (l.contains("heartbeat_ms")) {
+            CUP_TRY(expectType(l["heartbeat_ms"], "limits.heartbeat_ms",
+                               Json::value_t::number_unsigned, "a whole number of ms ≥ 100"));
+            c.heartbeatInterval = std::chrono::milliseconds(
+                std::max<std::int64_t>(100, l["heartbeat_ms"].get<std::int64_t>()));
+        }
         if (l.contains("line_bytes")) {
             CUP_TRY(expectType(l["line_bytes"], "limits.line_bytes",
                                Json::value_t::number_unsigned, "a whole number of bytes"));
@@ -155,10 +167,29 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
     if (doc.contains("sim")) {
         CUP_TRY(expectType(doc["sim"], "sim", Json::value_t::object, "an object"));
         c.sim = doc["sim"];
+        // The daemon's own key inside sim; the rest is the simulated lab's (sim/lab.h).
+        if (c.sim.contains("calibrate_at_start")) {
+            CUP_TRY(expectType(c.sim["calibrate_at_start"], "sim.calibrate_at_start",
+                               Json::value_t::boolean, "true or false"));
+            c.calibrateAtStart = c.sim["calibrate_at_start"].get<bool>();
+            c.sim.erase("calibrate_at_start");
+        }
     }
     if (doc.contains("devices")) {
         CUP_TRY(expectType(doc["devices"], "devices", Json::value_t::object, "an object"));
         c.devices = doc["devices"];
+    }
+    if (doc.contains("cup")) {
+        CUP_TRY(expectType(doc["cup"], "cup", Json::value_t::object, "an object"));
+        c.cup = doc["cup"];
+    }
+    // `simulator` belongs to cupd-sim (the world behind config/lab-sim.json): the daemon reaches
+    // that lab only through its devices, so it reads nothing there.
+    if (doc.contains("simulator") && !doc.contains("devices")) {
+        return Error::invalidParams("devices", "a devices block beside simulator",
+                                    std::string("missing"),
+                                    "this config has a simulator block (cupd-sim's) but no "
+                                    "devices block: the daemon would reach no instrument");
     }
     if (doc.contains("source")) {
         CUP_TRY(expectType(doc["source"], "source", Json::value_t::object, "an object"));

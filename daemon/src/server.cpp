@@ -58,6 +58,10 @@ public:
 
     void flushEvents() {
         if (closed_ || !session_->subscription) return;
+        // While the socket is still taking the last write, events wait in the subscription's
+        // bounded queue: a client that stops reading fills that queue (and is told what it
+        // lost), never the daemon's memory, and never slows anyone else.
+        if (writing_) return;
         for (auto& event : session_->subscription->drain()) {
             Json params = {{"topic", event.topic}, {"seq", event.seq}, {"time", event.time},
                            {"data", std::move(event.data)}};
@@ -137,7 +141,11 @@ private:
     void writeNext() {
         if (outbox_.empty()) {
             writing_ = false;
-            if (closeAfterWrite_) close();
+            if (closeAfterWrite_) {
+                close();
+                return;
+            }
+            flushEvents();  // what waited while the socket was busy
             return;
         }
         writing_ = true;
@@ -224,6 +232,14 @@ struct Server::Impl {
             const std::string address = endpointError ? "?" : remote.address().to_string();
             const std::string peer = address + ":" + std::to_string(endpointError ? 0 : remote.port());
             const bool trusted = !endpointError && options.trusted.contains(remote.address());
+            if (options.socketSendBuffer > 0) {
+                // A fixed kernel buffer: a client that stops reading is noticed after this much
+                // (its events then wait in its bounded queue) instead of after megabytes.
+                asio::error_code ignored;
+                socket.set_option(asio::socket_base::send_buffer_size(
+                                      static_cast<int>(options.socketSendBuffer)),
+                                  ignored);
+            }
             adopt(Socket(std::move(socket)), peer, address, false,
                   trusted ? proto::Role::kOperator : proto::Role::kObserver);
             acceptTcp();

@@ -12,14 +12,6 @@ namespace s = proto::schema;
 using proto::Params;
 using proto::Role;
 
-namespace {
-
-Json statusSnapshot() {
-    return {{"state", "idle"}, {"job", nullptr}, {"queue_depth", 0}, {"devices", Json::object()}};
-}
-
-}  // namespace
-
 void App::registerSystemMethods() {
     methods_.add({"system.info", Role::kObserver, "Who this daemon is and where it keeps its data",
                   {}, s::object()},
@@ -37,7 +29,7 @@ void App::registerSystemMethods() {
                  });
     methods_.add({"system.status", Role::kObserver, "What the daemon is doing now", {},
                   s::object()},
-                 [](CallContext&, const Params&) -> Expected<Json> { return statusSnapshot(); });
+                 [this](CallContext&, const Params&) -> Expected<Json> { return statusSnapshot(); });
     methods_.add({"system.methods", Role::kObserver,
                   "Every method with its role and parameters (short form of rpc.discover)", {},
                   {{"type", "array"}}},

@@ -23,20 +23,27 @@ Milliseconds remaining(Deadline deadline) {
 Device::Device(DeviceIdentity identity, Milliseconds defaultTimeout)
     : identity_(std::move(identity)), defaultTimeout_(defaultTimeout) {}
 
+// Readers never take the call lock: system.status must answer while a stage move or a frame
+// wait holds the device for seconds.
 DeviceState Device::state() const {
-    std::lock_guard<std::timed_mutex> lock(mutex_);
-    const bool wasUsable = state_ == DeviceState::kReady || state_ == DeviceState::kBusy;
+    const DeviceState now = state_.load();
+    const bool wasUsable = now == DeviceState::kReady || now == DeviceState::kBusy;
     if (wasUsable && faultPending()) return DeviceState::kFault;
-    return state_;
+    return now;
 }
 
 std::string Device::lastError() const {
-    std::lock_guard<std::timed_mutex> lock(mutex_);
     if (faultPending()) {
         std::lock_guard<std::mutex> raisedLock(raisedMutex_);
         return raisedWhy_;
     }
+    std::lock_guard<std::mutex> errorLock(errorMutex_);
     return lastError_;
+}
+
+void Device::setLastError(std::string why) {
+    std::lock_guard<std::mutex> errorLock(errorMutex_);
+    lastError_ = std::move(why);
 }
 
 void Device::raiseFault(const std::string& why) {
@@ -54,7 +61,7 @@ void Device::absorbRaisedFault() {
     std::lock_guard<std::mutex> raisedLock(raisedMutex_);
     if (state_ == DeviceState::kReady || state_ == DeviceState::kBusy) {
         state_ = DeviceState::kFault;
-        lastError_ = raisedWhy_;
+        setLastError(raisedWhy_);
     }
 }
 
@@ -75,19 +82,19 @@ Status Device::connect() {
     const Deadline deadline = Clock::now() + defaultTimeout_;
     if (auto opened = doConnect(deadline); !opened) {
         state_ = DeviceState::kDisconnected;
-        lastError_ = opened.error().message;
-        spdlog::warn("{} {}: connect failed: {}", identity_.kind, identity_.name, lastError_);
+        setLastError(opened.error().message);
+        spdlog::warn("{} {}: connect failed: {}", identity_.kind, identity_.name, opened.error().message);
         return opened;
     }
     auto applied = doApplyDesired(deadline);
     if (!applied) {
         doDisconnect();
         state_ = DeviceState::kDisconnected;
-        lastError_ = applied.error().message;
+        setLastError(applied.error().message);
         return fail(std::move(applied).error());
     }
     state_ = DeviceState::kReady;
-    lastError_.clear();
+    setLastError({});
     spdlog::info("{} {} ready at {}", identity_.kind, identity_.name, identity_.address);
     return ok();
 }
@@ -107,7 +114,7 @@ Expected<ReconnectReport> Device::reconnect() {
     const Deadline deadline = Clock::now() + defaultTimeout_;
     if (auto opened = doConnect(deadline); !opened) {
         state_ = DeviceState::kDisconnected;
-        lastError_ = opened.error().message;
+        setLastError(opened.error().message);
         return fail(std::move(opened).error());
     }
     auto applied = doApplyDesired(deadline);
@@ -116,27 +123,27 @@ Expected<ReconnectReport> Device::reconnect() {
         return fail(std::move(applied).error());
     }
     state_ = DeviceState::kReady;
-    lastError_.clear();
+    setLastError({});
     spdlog::info("{} {} reconnected; re-applied {} setting(s)", identity_.kind, identity_.name,
                  applied->size());
     return ReconnectReport{std::move(*applied)};
 }
 
 Status Device::checkUsable(const char* what) const {
-    switch (state_) {
+    switch (state_.load()) {
         case DeviceState::kReady: return ok();
         case DeviceState::kFault:
-            return fault(what, "the device is in fault after: " + lastError_ +
+            return fault(what, "the device is in fault after: " + lastError() +
                                    "; reconnect it (devices.reconnect)");
         case DeviceState::kBusy: return busyError(what, Milliseconds{0});
         case DeviceState::kDisconnected:
         case DeviceState::kConnecting: break;
     }
-    return unavailable(std::string("cannot ") + what + ": it is " + toString(state_));
+    return unavailable(std::string("cannot ") + what + ": it is " + toString(state_.load()));
 }
 
 void Device::noteFailure(const Error& error) {
-    lastError_ = error.message;
+    setLastError(error.message);
     const bool deviceBroke = error.code == ErrorCode::kDeviceFault ||
                              error.code == ErrorCode::kTimeout ||
                              error.code == ErrorCode::kDeviceUnavailable;

@@ -1,5 +1,7 @@
 #include <cup/proto/jsonrpc.h>
 
+#include <algorithm>
+
 namespace cup::proto {
 
 namespace {
@@ -56,12 +58,31 @@ ParsedCall parseCall(const Json& j) {
 
 ParsedMessage parseMessage(const std::string& line) {
     ParsedMessage message;
-    Json j = Json::parse(line, nullptr, /*allow_exceptions=*/false);
+    // The parser itself is iterative; the callback drops every container beyond the limit as it
+    // is read, so that nothing recursive ever meets a deep value.
+    int deepest = 0;
+    auto depthGuard = [&deepest](int depth, Json::parse_event_t event, Json&) {
+        if (event != Json::parse_event_t::object_start &&
+            event != Json::parse_event_t::array_start) {
+            return true;
+        }
+        deepest = std::max(deepest, depth + 1);
+        return depth < kMaxNestingDepth;
+    };
+    Json j = Json::parse(line, depthGuard, /*allow_exceptions=*/false);
     if (j.is_discarded()) {
         Error e{ErrorCode::kParseError,
                 "parse error: the message is not valid JSON; send one JSON-RPC object per line",
                 {}};
         message.errorResponse = makeError(nullptr, e);
+        return message;
+    }
+    if (deepest > kMaxNestingDepth) {
+        message.errorResponse = makeError(
+            nullptr, invalidRequest("request",
+                                    "JSON nested at most " + std::to_string(kMaxNestingDepth) +
+                                        " levels deep",
+                                    std::to_string(deepest) + " levels"));
         return message;
     }
     if (j.is_array()) {
@@ -80,9 +101,10 @@ ParsedMessage parseMessage(const std::string& line) {
 
 Json toJson(const ErrorData& data) {
     Json out = Json::object();
-    for (const auto& [key, value] : data) {
+    for (const auto& [name, value] : data) {
+        // clang 14 cannot capture a structured binding in a lambda (the fuzz build uses it).
         std::visit(
-            [&](const auto& v) {
+            [&out, &key = name](const auto& v) {
                 using V = std::decay_t<decltype(v)>;
                 if constexpr (std::is_same_v<V, std::monostate>) {
                     out[key] = nullptr;

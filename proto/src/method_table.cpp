@@ -24,7 +24,14 @@ namespace {
 
 std::string describeValue(const Json& v) {
     std::string text = v.dump();
-    if (text.size() > 80) text = text.substr(0, 77) + "...";
+    if (text.size() > 80) {
+        // Cut at a character boundary: half a UTF-8 sequence in the message would make the
+        // response itself unprintable (dump() throws), which stopped the io thread. Found while
+        // writing tests/fuzz; its seed invalid_params_long_utf8 keeps the case covered.
+        std::size_t cut = 77;
+        while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0u) == 0x80u) --cut;
+        text = text.substr(0, cut) + "...";
+    }
     return text + " (" + v.type_name() + ")";
 }
 

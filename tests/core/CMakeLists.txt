@@ -11,4 +11,5 @@ cup_add_test_executable(core_tests unit
         rotation_analysis_test.cpp
         calibration_test.cpp
         model_fit_test.cpp
+        shot_analysis_test.cpp
     LIBS cup::core)

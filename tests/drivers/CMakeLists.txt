@@ -3,3 +3,8 @@ include(stage.cmake)
 include(dmd.cmake)
 include(camera.cmake)
 include(streak.cmake)
+
+# The `devices` block parser (no device needed).
+cup_add_test_executable(device_config_tests unit
+    SOURCES device_config_test.cpp
+    LIBS cup::drivers)

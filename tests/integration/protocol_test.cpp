@@ -104,7 +104,8 @@ TEST_F(Protocol, BatchesNotificationsAndPipelining) {
 }
 
 TEST_F(Protocol, OversizeLineClosesOnlyThatConnection) {
-    DaemonProcess small(Json{{"limits", {{"line_bytes", 4096}}}});
+    // No simulated lab: the fixture's daemon holds this namespace's camera address.
+    DaemonProcess small(Json{{"limits", {{"line_bytes", 4096}}}, {"sim", nullptr}});
     ASSERT_TRUE(small.start()) << small.output();
     auto bystander = RpcClient::connectTcp("127.0.0.1", small.port());
     auto offender = RpcClient::connectTcp("127.0.0.1", small.port());
@@ -146,7 +147,7 @@ TEST_F(Protocol, DiscoverMatchesTheMethodTableAndTheMetaSchema) {
 TEST_F(Protocol, ShutdownFromTheUnixSocketExitsZero) {
     TempDir dir;
     const std::string socketPath = dir.path() + "/cupd.sock";
-    DaemonProcess d(Json::object(), {"--unix", socketPath});
+    DaemonProcess d(Json{{"sim", nullptr}}, {"--unix", socketPath});
     ASSERT_TRUE(d.start()) << d.output();
     auto tcp = RpcClient::connectTcp("127.0.0.1", d.port());
     ASSERT_TRUE(tcp);

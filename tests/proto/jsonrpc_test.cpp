@@ -85,5 +85,45 @@ TEST(JsonRpc, ErrorsCarryCodeMessageAndData) {
     EXPECT_EQ(errorObject(nan)["data"]["v"], "NaN");  // still valid JSON
 }
 
+// A request whose params nest `levels` arrays deep.
+std::string nestedRequest(std::size_t levels) {
+    std::string line = R"({"jsonrpc":"2.0","id":1,"method":"x","params":)";
+    line.append(levels, '[');
+    line.append(levels, ']');
+    line.push_back('}');
+    return line;
+}
+
+// Found while writing tests/fuzz: every recursive step of nlohmann::json (copy, compare, dump)
+// costs stack per level, so a line of nested brackets well inside the 16 MiB limit overflowed the
+// io thread.
+TEST(JsonRpc, DeepNestingIsRejectedWithoutRecursion) {
+    auto m = parseMessage(nestedRequest(1'000'000));
+    ASSERT_TRUE(m.errorResponse);
+    const Json& e = (*m.errorResponse)["error"];
+    EXPECT_EQ(e["code"], -32600);
+    EXPECT_EQ(e["data"]["field"], "request");
+    EXPECT_NE(e["message"].get<std::string>().find(std::to_string(kMaxNestingDepth)),
+              std::string::npos);
+    EXPECT_TRUE((*m.errorResponse)["id"].is_null());
+
+    std::string unbalanced = "[";
+    unbalanced.append(1'000'000, '{');
+    auto invalid = parseMessage(unbalanced);  // not JSON at all: still a parse error
+    ASSERT_TRUE(invalid.errorResponse);
+    EXPECT_EQ((*invalid.errorResponse)["error"]["code"], -32700);
+}
+
+TEST(JsonRpc, NestingUpToTheLimitIsAccepted) {
+    // The request object is level 1, so params may hold kMaxNestingDepth − 1 levels.
+    const auto levels = static_cast<std::size_t>(kMaxNestingDepth - 1);
+    auto accepted = parseMessage(nestedRequest(levels));
+    ASSERT_FALSE(accepted.errorResponse);
+    ASSERT_TRUE(accepted.calls[0].request);
+    auto rejected = parseMessage(nestedRequest(levels + 1));
+    ASSERT_TRUE(rejected.errorResponse);
+    EXPECT_EQ((*rejected.errorResponse)["error"]["code"], -32600);
+}
+
 }  // namespace
 }  // namespace cup::proto

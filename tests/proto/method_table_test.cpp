@@ -69,6 +69,23 @@ TEST(MethodTable, BadParamsNameTheFieldExpectedAndGot) {
     EXPECT_FALSE(validateParams(list, Json::parse(R"({"delays_fs":[1,2,3,4]})")));
 }
 
+// Found while writing tests/fuzz: `got` quoted the first 77 bytes of the value, which could end
+// inside a multi-byte character; the response then could not be printed (dump() threw in the io
+// thread).
+TEST(MethodTable, LongValuesAreCutAtACharacterBoundary) {
+    // é (2 bytes), ✓ (3 bytes), 😀 (4 bytes) at every offset around the cut.
+    const std::string wide = "\xc3\xa9\xe2\x9c\x93\xf0\x9f\x98\x80";
+    for (std::size_t prefix = 68; prefix < 80; ++prefix) {
+        const Json value = std::string(prefix, 'a') + wide + wide;
+        auto r = validateParams(moveSpec(), Json{{"delay_fs", value}});
+        ASSERT_FALSE(r);
+        const std::string got = std::get<std::string>(r.error().data.at("got"));
+        EXPECT_NE(got.find("..."), std::string::npos) << prefix;
+        EXPECT_NO_THROW((void)Json(got).dump()) << prefix;
+        EXPECT_NO_THROW((void)Json(r.error().message).dump()) << prefix;
+    }
+}
+
 TEST(MethodTable, DispatchAndDescriptionComeFromOneTable) {
     struct Ctx {
         int calls = 0;

@@ -35,6 +35,9 @@ DaemonProcess::DaemonProcess(nlohmann::json overrides, std::vector<std::string> 
     std::stringstream text;
     text << in.rdbuf();
     config_ = nlohmann::json::parse(text.str(), nullptr, false, true);
+    // Tests that want the start-up calibration say so; the others start in a fraction of the
+    // time without it.
+    if (config_.contains("sim")) config_["sim"]["calibrate_at_start"] = false;
     config_.merge_patch(overrides);
     std::string pattern = (fs::temp_directory_path() / "cupd-test-XXXXXX").string();
     workDir_ = ::mkdtemp(pattern.data());
@@ -71,11 +74,13 @@ bool DaemonProcess::start(std::chrono::milliseconds timeout) {
     ::close(pipeFds[1]);
     outFd_ = pipeFds[0];
     const auto deadline = std::chrono::steady_clock::now() + timeout;
-    const std::regex listening(R"(listening on [0-9.]+:([0-9]+))");
+    const std::size_t newOutput = output_.size();  // a restart must not read the last run's port
+    const std::regex listening(R"(cupd listening on [0-9.]+:([0-9]+))");  // not a simulator's line
     while (std::chrono::steady_clock::now() < deadline) {
         readAvailable(100);
         std::smatch m;
-        if (std::regex_search(output_, m, listening)) {
+        const std::string fresh = output_.substr(newOutput);
+        if (std::regex_search(fresh, m, listening)) {
             port_ = static_cast<std::uint16_t>(std::stoi(m[1].str()));
             return true;
         }

@@ -16,8 +16,9 @@ namespace cup::test {
 
 class DaemonProcess {
 public:
-    // `configOverrides` is merged over the embedded default (config/sim.json) and written to a
-    // temporary config file; `extraArgs` are added to cupd's command line.
+    // `configOverrides` is merged (RFC 7386) over the embedded default (config/sim.json, with
+    // sim.calibrate_at_start false) and written to a temporary config file; `extraArgs` are
+    // added to cupd's command line.
     explicit DaemonProcess(nlohmann::json configOverrides = nlohmann::json::object(),
                            std::vector<std::string> extraArgs = {});
     ~DaemonProcess();

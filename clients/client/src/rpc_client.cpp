@@ -24,7 +24,18 @@ Error connectError(const std::string& where, const std::string& why) {
                 " (is cupd running? start it with ./scripts/run)",
             {}};
     e.data["address"] = where;
+    e.data["transport"] = std::string("connect");
     return e;
+}
+
+Error transportError(ErrorCode code, std::string message, const char* what) {
+    Error e{code, std::move(message), {}};
+    e.data["transport"] = std::string(what);
+    return e;
+}
+
+bool isEvent(const Json& j) {
+    return j.is_object() && j.contains("method") && j["method"] == "event";
 }
 
 int remainingMs(Clock::time_point deadline) {
@@ -54,11 +65,17 @@ Status connectWithin(int fd, const sockaddr* address, socklen_t length,
 }  // namespace
 
 Error errorFromJson(const Json& error) {
+    // Read defensively: a malformed error object from a peer must not throw in the client.
     Error e;
-    e.code = static_cast<ErrorCode>(error.value("code", -32603));
-    e.message = error.value("message", std::string("error without a message"));
-    if (error.contains("data") && error["data"].is_object()) {
+    const Json code = error.is_object() ? error.value("code", Json()) : Json();
+    e.code = code.is_number_integer() ? static_cast<ErrorCode>(code.get<int>())
+                                      : ErrorCode::kInternal;
+    const Json message = error.is_object() ? error.value("message", Json()) : Json();
+    e.message = message.is_string() ? message.get<std::string>()
+                                    : std::string("error without a message");
+    if (error.is_object() && error.contains("data") && error["data"].is_object()) {
         for (const auto& [key, value] : error["data"].items()) {
+            if (key == "transport") continue;  // reserved for the client's own failures
             if (value.is_string()) e.data[key] = value.get<std::string>();
             else if (value.is_boolean()) e.data[key] = value.get<bool>();
             else if (value.is_number_integer()) e.data[key] = value.get<std::int64_t>();
@@ -144,8 +161,9 @@ Status RpcClient::sendRaw(const std::string& bytes) {
         const ssize_t n = ::send(fd_, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
         if (n < 0) {
             if (errno == EINTR) continue;
-            return Error{ErrorCode::kDeviceUnavailable,
-                         std::string("connection to cupd lost: ") + std::strerror(errno), {}};
+            return transportError(ErrorCode::kDeviceUnavailable,
+                                  std::string("connection to cupd lost: ") + std::strerror(errno),
+                                  "lost");
         }
         sent += static_cast<std::size_t>(n);
     }
@@ -159,16 +177,21 @@ Expected<std::string> RpcClient::readRawLine(Clock::time_point deadline) {
             buffer_.erase(0, nl + 1);
             return line;
         }
-        if (fd_ < 0) return Error{ErrorCode::kDeviceUnavailable, "not connected to cupd", {}};
+        if (fd_ < 0) {
+            return transportError(ErrorCode::kDeviceUnavailable, "not connected to cupd", "lost");
+        }
         pollfd p{fd_, POLLIN, 0};
         const int ready = ::poll(&p, 1, remainingMs(deadline));
-        if (ready == 0) return Error{ErrorCode::kTimeout, "cupd did not answer in time", {}};
+        if (ready == 0) {
+            return transportError(ErrorCode::kTimeout, "cupd did not answer in time", "timeout");
+        }
         if (ready < 0 && errno == EINTR) continue;
         char chunk[65536];
         const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
         if (n <= 0) {
             close();
-            return Error{ErrorCode::kDeviceUnavailable, "cupd closed the connection", {}};
+            return transportError(ErrorCode::kDeviceUnavailable, "cupd closed the connection",
+                                  "lost");
         }
         buffer_.append(chunk, static_cast<std::size_t>(n));
     }
@@ -185,7 +208,7 @@ Expected<std::string> RpcClient::exchangeRaw(const std::string& line, Millisecon
         auto got = readRawLine(deadline);
         if (!got) return got;
         Json j = Json::parse(*got, nullptr, false);
-        if (!j.is_discarded() && j.is_object() && j.value("method", "") == "event") {
+        if (!j.is_discarded() && isEvent(j)) {
             events_.push_back(std::move(j));
             continue;
         }
@@ -193,7 +216,14 @@ Expected<std::string> RpcClient::exchangeRaw(const std::string& line, Millisecon
     }
 }
 
+bool isTransportError(const Error& error) { return error.data.count("transport") != 0; }
+
 Expected<Json> RpcClient::call(const std::string& method, Json params, Milliseconds timeout) {
+    return call(method, std::move(params), timeout, EventHandler());
+}
+
+Expected<Json> RpcClient::call(const std::string& method, Json params, Milliseconds timeout,
+                               const EventHandler& onEvent) {
     const std::int64_t id = nextId_++;
     Json request = {{"jsonrpc", "2.0"}, {"id", id}, {"method", method}};
     if (!params.is_null()) request["params"] = std::move(params);
@@ -211,8 +241,12 @@ Expected<Json> RpcClient::call(const std::string& method, Json params, Milliseco
         }
         Json j = Json::parse(*line, nullptr, false);
         if (j.is_discarded() || !j.is_object()) continue;
-        if (j.value("method", "") == "event") {
-            events_.push_back(std::move(j));
+        if (isEvent(j)) {
+            if (onEvent) {
+                onEvent(j);
+            } else {
+                events_.push_back(std::move(j));
+            }
             continue;
         }
         if (!j.contains("id") || j["id"] != id) continue;  // a reply to an earlier timed-out call
@@ -227,7 +261,7 @@ Expected<Json> RpcClient::nextEvent(Milliseconds timeout) {
         auto line = readRawLine(deadline);
         if (!line) return fail(std::move(line).error());
         Json j = Json::parse(*line, nullptr, false);
-        if (!j.is_discarded() && j.is_object() && j.value("method", "") == "event") {
+        if (!j.is_discarded() && isEvent(j)) {
             events_.push_back(std::move(j));
         }
     }

@@ -21,6 +21,11 @@ namespace cup::core {
 namespace {
 
 constexpr std::size_t kScanCandidates = 3;
+// How far the solve may move the beam from the scan's start (px, frames) before the scan is
+// repeated about the solved position. The mask's code decorrelates over a pixel; ordinary
+// reconstructions put the centre within ~0.5 px, and a rescan costs a scan and four probes.
+constexpr double kRescanShiftPx = 1.0;
+constexpr double kRescanShiftFrames = 1.0;
 
 // The measurement-sized picture of a model known over `region`: the background elsewhere.
 Image fullFrame(std::size_t rows, std::size_t cols, const fit::Region& region,
@@ -67,8 +72,40 @@ Expected<ModelFitResult> fitLightSpring(const ModelFitInput& in) {
         fit::scanBeat(shape, context, in.mask, *scan.model, scan.residuals->data(),
                       scan.residuals->weights(), extra, kScanCandidates, in.options.threads);
 
-    const fit::Solution best = fit::solveCandidates(candidates, shape, !start.lightFound, in,
-                                                    context, noise, limits, scan.model);
+    fit::Solution best = fit::solveCandidates(candidates, shape, !start.lightFound, in, context,
+                                              noise, limits, scan.model);
+
+    // The scan holds the start's beam where the start put it. A fast-turning pattern shows in
+    // the raw frame only through the mask's code, which decorrelates within a pixel: a start
+    // centre a few pixels off (a reconstruction can trade rows for time) leaves the true δω
+    // no dip to find, while the solve still moves the beam into place. Then scan again there.
+    if (start.lightFound && best.usable) {
+        const double moved = std::hypot(best.params[fit::kCentreX] - shape[fit::kCentreX],
+                                        best.params[fit::kCentreY] - shape[fit::kCentreY]);
+        const double shifted = std::abs(best.params[fit::kCentreT] - shape[fit::kCentreT]);
+        if (moved > kRescanShiftPx || shifted > kRescanShiftFrames) {
+            fit::ParamVector placed = shape;
+            for (int p : {fit::kCentreX, fit::kCentreY, fit::kCentreT, fit::kWidth, fit::kBlur}) {
+                placed[static_cast<std::size_t>(p)] = best.params[static_cast<std::size_t>(p)];
+            }
+            std::vector<double> beats = extra;
+            beats.push_back(best.params[fit::kBeat]);
+            const fit::Setup rescan =
+                fit::makeSetup(in, context, noise, fit::beamBox(placed, context, fit::kBoxMargin),
+                               fit::blurRadiusWithRoom(placed[fit::kBlur]), nullptr);
+            const std::vector<fit::BeatCandidate> again = fit::scanBeat(
+                placed, context, in.mask, *rescan.model, rescan.residuals->data(),
+                rescan.residuals->weights(), beats, kScanCandidates, in.options.threads);
+            fit::Solution second = fit::solveCandidates(again, placed, false, in, context, noise,
+                                                        limits, rescan.model, true);
+            second.iterations += best.iterations;
+            if (second.usable && second.reducedCost < best.reducedCost) {
+                best = std::move(second);
+            } else {
+                best.iterations = second.iterations;
+            }
+        }
+    }
 
     // The figures and the covariance, with weights from the final model.
     const fit::Setup final =

@@ -39,6 +39,27 @@ private:
     const WeightedResiduals& residuals_;
 };
 
+// Ceres' function tolerance is relative to the current cost. On a frame whose noise the model
+// overstates (a noise-free, ideal frame: χ² ≪ 1) the cost keeps shrinking by large fractions
+// of itself along directions the data hardly constrain (alike arms), long after the changes
+// stopped mattering, and the solve runs out of iterations. This also stops it when a step
+// changes the cost by less than the tolerance of what a frame with χ² = 1 would cost.
+class AbsoluteCostTolerance final : public ceres::IterationCallback {
+public:
+    explicit AbsoluteCostTolerance(double threshold) : threshold_(threshold) {}
+
+    ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+        if (summary.iteration > 0 && summary.step_is_successful &&
+            std::abs(summary.cost_change) < threshold_) {
+            return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+        }
+        return ceres::SOLVER_CONTINUE;
+    }
+
+private:
+    double threshold_;
+};
+
 }  // namespace
 
 int freeCount(const ParameterLimits& limits) {
@@ -109,6 +130,9 @@ SolveOutcome solveLeastSquares(const WeightedResiduals& residuals, const Paramet
     options.parameter_tolerance = 1e-8;
     options.minimizer_progress_to_stdout = false;
     options.logging_type = ceres::SILENT;
+    AbsoluteCostTolerance absolute(functionTolerance * 0.5 *
+                                   static_cast<double>(residuals.count()));
+    options.callbacks.push_back(&absolute);
 
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
@@ -116,7 +140,8 @@ SolveOutcome solveLeastSquares(const WeightedResiduals& residuals, const Paramet
     canonicalise(params, context.l1, context.l2);
     SolveOutcome out;
     out.iterations = static_cast<int>(summary.iterations.size());
-    out.converged = summary.termination_type == ceres::CONVERGENCE;
+    out.converged = summary.termination_type == ceres::CONVERGENCE ||
+                    summary.termination_type == ceres::USER_SUCCESS;
     out.usable = summary.IsSolutionUsable();
     out.termination = summary.message;
     out.cost = summary.final_cost;

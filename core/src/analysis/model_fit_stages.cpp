@@ -57,9 +57,15 @@ void firstSolve(Solution& a, int maxIterations, const ModelFitInput& in,
     const ParamVector weightModel = a.params;
     const Setup s = makeSetup(in, context, noise, a.box, a.blurRadius, &weightModel, a.model);
     a.model = s.model;
-    a.last = solveLeastSquares(*s.residuals, limits, maxIterations, kFirstTolerance, a.params);
+    // The arms' offset held at its start (0) here: from a round start, an elliptical beam's
+    // stretch is first taken up by the arms pulling apart along it (with their radii and
+    // amplitudes evened out), a minimum 5 % off in Ω whose χ² is only ~1.07; with the offset
+    // held the ellipticity takes the stretch, and the final solve frees the (sub-pixel) offset.
+    ParameterLimits held = limits;
+    held.fixed[kOffsetX] = held.fixed[kOffsetY] = true;
+    a.last = solveLeastSquares(*s.residuals, held, maxIterations, kFirstTolerance, a.params);
     a.iterations += a.last.iterations;
-    a.reducedCost = reducedCost(a.last, s, limits);
+    a.reducedCost = reducedCost(a.last, s, held);
 }
 
 // Weighs by the first solve's result, in a box and with taps that fit it.
@@ -157,26 +163,73 @@ int blurRadiusWithRoom(double sigma) {
 Solution solveCandidates(const std::vector<BeatCandidate>& candidates, const ParamVector& shape,
                          bool dark, const ModelFitInput& in, const ModelContext& context,
                          const NoiseModel& noise, const ParameterLimits& limits,
-                         const std::shared_ptr<ForwardModel>& scanModel) {
+                         const std::shared_ptr<ForwardModel>& scanModel, bool probeAll) {
     Solution best = beginSolution(shape, context, limits, scanModel);
     bool bestComplete = false;  // its first solve ran to its end, not cut short as a probe
     int iterations = 0;
+    std::vector<Solution> probed;
     for (std::size_t k = 0; k < candidates.size(); ++k) {
         Solution a = beginSolution(candidateStart(candidates[k], shape, context), context, limits,
                                    scanModel);
-        const bool probe = k > 0;
-        firstSolve(a, probe || dark ? kProbeIterations : in.options.maxIterations, in, context,
-                   noise, limits);
+        const bool probe = k > 0 || probeAll;
+        // The scan's best is solved in full only while it heads for an acceptable fit: a wrong
+        // start (a one-petal frame's scan may favour the mirrored δω) would otherwise spend
+        // every iteration there before its rivals were even probed.
+        const int firstIterations = std::min(kProbeIterations, in.options.maxIterations);
+        firstSolve(a, probe || dark ? kProbeIterations : firstIterations, in, context, noise,
+                   limits);
+        bool complete =
+            !probe && (a.last.converged || in.options.maxIterations <= kProbeIterations);
+        if (!probe && !dark && !complete &&
+            a.reducedCost <= kAcceptChi2 * in.options.chi2Threshold) {
+            firstSolve(a, std::max(1, in.options.maxIterations - a.iterations), in, context,
+                       noise, limits);
+            complete = true;
+        }
         iterations += a.iterations;
         a.iterations = 0;
+        if (probeAll) {
+            if (a.reducedCost < kInf) probed.push_back(a);
+            continue;
+        }
         if (a.reducedCost < best.reducedCost) {
             best = a;
-            bestComplete = !probe;
+            bestComplete = complete;
         }
         if (dark || (k == 0 && a.last.converged &&
                      a.reducedCost <= kAcceptChi2 * in.options.chi2Threshold)) {
             break;
         }
+    }
+    if (!probed.empty()) {
+        // Each probe's χ² is under weights from its own start, which on a frame whose petals
+        // carry little of the light (fast rotation) ranks a wrong δω as well as the right
+        // one. Under one set of weights the costs compare like with like.
+        Box all = probed.front().box;
+        int taps = probed.front().blurRadius;
+        for (const Solution& a : probed) {
+            const std::size_t r1 = std::max(all.row0 + all.rows, a.box.row0 + a.box.rows);
+            const std::size_t c1 = std::max(all.col0 + all.cols, a.box.col0 + a.box.cols);
+            all.row0 = std::min(all.row0, a.box.row0);
+            all.col0 = std::min(all.col0, a.box.col0);
+            all.rows = r1 - all.row0;
+            all.cols = c1 - all.col0;
+            taps = std::max(taps, a.blurRadius);
+        }
+        const Setup common =
+            makeSetup(in, context, noise, all, taps, &probed.front().params, nullptr);
+        std::vector<double> r(common.residuals->count());
+        double lowest = kInf;
+        for (const Solution& a : probed) {
+            common.residuals->evaluate(a.params, r.data(), {});
+            double cost = 0;
+            for (double v : r) cost += v * v;
+            if (cost < lowest) {
+                lowest = cost;
+                best = a;
+            }
+        }
+        bestComplete = false;
     }
     best.usable = best.reducedCost < kInf;
     if (best.usable) {

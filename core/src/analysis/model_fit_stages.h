@@ -49,9 +49,11 @@ struct Solution {
 // others probed with a few iterations each, and the best of all is carried on. A `dark` frame
 // (no light above the noise) gets one short try, to say what was there. `shape` holds the
 // start's shapes (radii, centre, envelope, blur); `scanModel` the scan's forward model.
+// `probeAll`: every candidate is probed, and the best under one common set of weights is
+// carried on (for a second look, when the first answer is already in doubt).
 Solution solveCandidates(const std::vector<BeatCandidate>& candidates, const ParamVector& shape,
                          bool dark, const ModelFitInput& in, const ModelContext& context,
                          const NoiseModel& noise, const ParameterLimits& limits,
-                         const std::shared_ptr<ForwardModel>& scanModel);
+                         const std::shared_ptr<ForwardModel>& scanModel, bool probeAll = false);
 
 }  // namespace cup::core::fit

@@ -97,3 +97,14 @@ inline Status ok() { return {}; }
             return ::cup::fail(std::move(cup_try_result_).error());     \
         }                                                               \
     } while (false)
+
+// Assigns the value of an Expected expression to `target`, or returns its error.
+#define CUP_ASSIGN(target, expr)                                        \
+    do {                                                                \
+        auto cup_assign_result_ = (expr);                               \
+        if (!cup_assign_result_) {                                      \
+            return ::cup::fail(std::move(cup_assign_result_).error());  \
+        }                                                               \
+        target = std::move(*cup_assign_result_);                        \
+    } while (false)
+

@@ -15,6 +15,9 @@ constexpr double fsToSeconds(double fs) { return fs * kFemtosecond; }
 constexpr double psToSeconds(double ps) { return ps * kPicosecond; }
 constexpr double secondsToFs(double s) { return s / kFemtosecond; }
 constexpr double secondsToPs(double s) { return s / kPicosecond; }
+inline constexpr double kMicrosecond = 1e-6;
+constexpr double usToSeconds(double us) { return us * kMicrosecond; }
+constexpr double secondsToUs(double s) { return s / kMicrosecond; }
 constexpr double radToDeg(double rad) { return rad * 180.0 / std::numbers::pi; }
 constexpr double degToRad(double deg) { return deg * std::numbers::pi / 180.0; }
 // rad/s → °/ps

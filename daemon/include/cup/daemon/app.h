@@ -6,14 +6,22 @@
 #include <condition_variable>
 #include <memory>
 #include <mutex>
+#include <thread>
 
 #include <cup/daemon/access.h>
+#include <cup/daemon/calibration_store.h>
 #include <cup/daemon/config.h>
 #include <cup/daemon/dispatcher.h>
 #include <cup/daemon/event_bus.h>
+#include <cup/daemon/jobs.h>
+#include <cup/daemon/lab.h>
 #include <cup/daemon/server.h>
+#include <cup/daemon/shot_store.h>
 
 namespace cup::daemon {
+
+class Acquisition;
+class ShotPipeline;
 
 inline constexpr const char* kVersion = "0.1.0";
 inline constexpr const char* kApiVersion = "1";
@@ -37,6 +45,18 @@ private:
     void registerAccessMethods();
     void registerEventMethods();
     void registerTheoryMethods();
+    void registerDeviceMethods();
+    void registerInstrumentMethods();  // source, stage, dmd, camera
+    void registerCalibrationMethods();
+    void registerShotMethods();
+    void registerJobMethods();
+    void registerSimMethods();
+
+    Json statusSnapshot() const;
+    // Runs `work` as a job; with `wait` the reply comes when it ends, else {job_id} now.
+    Expected<Json> runJob(CallContext& ctx, std::string kind, Json params, bool wait, JobWork work,
+                          std::function<void(const Expected<Json>&)> after = {});
+    void heartbeat();
 
     DaemonConfig config_;
     EventBus bus_;
@@ -44,7 +64,17 @@ private:
     DaemonMethods methods_;
     TokenCheck token_;
     LoginLimiter logins_;
+    std::unique_ptr<Lab> lab_;
+    CalibrationStore calibrations_;
+    std::unique_ptr<ShotStore> store_;
+    std::unique_ptr<Acquisition> acquisition_;
+    std::unique_ptr<ShotPipeline> pipeline_;
+    std::unique_ptr<JobRunner> jobs_;
     std::unique_ptr<Server> server_;
+    std::thread heartbeat_;
+    std::mutex heartbeatMutex_;
+    std::condition_variable heartbeatCv_;
+    bool heartbeatStop_ = false;
     std::chrono::steady_clock::time_point startedAt_;
     std::mutex shutdownMutex_;
     std::condition_variable shutdownCv_;

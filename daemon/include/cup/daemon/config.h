@@ -3,6 +3,7 @@
 // is expected; unknown keys are errors (a typo must not silently fall back to a default).
 // Value type.
 
+#include <chrono>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -25,10 +26,14 @@ struct DaemonConfig {
     std::size_t maxQueue = 4;
     std::size_t lineLimitBytes = 16u * 1024u * 1024u;
     std::size_t eventQueue = 1024;
+    std::size_t socketSendBuffer = 256u * 1024u;  // limits.socket_send_buffer_bytes
     int maxIterations = 10000;
+    bool calibrateAtStart = true;  // sim.calibrate_at_start: the simulated lab only
+    std::chrono::milliseconds heartbeatInterval{5000};  // limits.heartbeat_ms
     nlohmann::json sim;      // the simulated lab, when present (null otherwise)
     nlohmann::json devices;  // real instruments (lab config)
     nlohmann::json source;   // light-spring source defaults
+    nlohmann::json cup;      // lab geometry: frames, height, width, shear_px_per_frame, mask_*
     nlohmann::json effective;  // the whole document as loaded, for shot files
     std::string path;          // where it came from ("embedded" for the default)
 };

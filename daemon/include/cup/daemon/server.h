@@ -24,6 +24,7 @@ struct ServerOptions {
     std::size_t lineLimit = 16u * 1024u * 1024u;
     std::size_t eventQueue = 1024;            // events buffered per subscriber
     std::size_t outgoingLimit = 64u << 20;    // bytes queued to a client that does not read
+    std::size_t socketSendBuffer = 0;         // SO_SNDBUF of TCP clients; 0: the kernel's autotuning
     NetworkList trusted;                      // TCP peers that are operators without login
 };
 

@@ -93,8 +93,10 @@ private:
     DeviceIdentity identity_;
     Milliseconds defaultTimeout_;
     mutable std::timed_mutex mutex_;
-    DeviceState state_ = DeviceState::kDisconnected;
+    std::atomic<DeviceState> state_{DeviceState::kDisconnected};  // written under mutex_ only
+    mutable std::mutex errorMutex_;  // guards lastError_ only
     std::string lastError_;
+    void setLastError(std::string why);
     std::atomic<bool> faultRaised_{false};
     mutable std::mutex raisedMutex_;  // guards raisedWhy_ only; never held with mutex_ waiting
     std::string raisedWhy_;

@@ -34,8 +34,13 @@ struct ParsedMessage {
     std::optional<Json> errorResponse;  // parse error or empty batch: the whole reply
 };
 
+// No message of the API nests anywhere near this deep. Deeper values are never built: copying,
+// comparing or printing one recurses once per level, and a line of 16 MiB of '[' would
+// overflow the io thread's stack (found while writing tests/fuzz).
+inline constexpr int kMaxNestingDepth = 64;
+
 // Parses one line. A JSON syntax error gives −32700; an invalid request −32600 with `data`
-// naming the member at fault.
+// naming the member at fault; a message nested deeper than kMaxNestingDepth −32600 as a whole.
 ParsedMessage parseMessage(const std::string& line);
 
 Json makeResult(const Json& id, Json result);

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -17,6 +18,8 @@ namespace cup::client {
 
 using Json = nlohmann::json;
 using Milliseconds = std::chrono::milliseconds;
+// Called with each `event` notification as it arrives during a call.
+using EventHandler = std::function<void(const Json& event)>;
 
 class RpcClient {
 public:
@@ -39,6 +42,10 @@ public:
     // with its code, message and data; no answer within `timeout` is kTimeout.
     Expected<Json> call(const std::string& method, Json params = Json::object(),
                         Milliseconds timeout = Milliseconds(30000));
+    // The same, handing the events that arrive meanwhile to `onEvent` as they come (e.g. a
+    // shot's progress while shot.acquire waits) instead of keeping them for nextEvent().
+    Expected<Json> call(const std::string& method, Json params, Milliseconds timeout,
+                        const EventHandler& onEvent);
     // Raw exchange for protocol tests: sends `line` (a newline is added) and returns the next
     // line that is not an event notification.
     Expected<std::string> exchangeRaw(const std::string& line, Milliseconds timeout);
@@ -61,5 +68,10 @@ private:
 
 // Error from a JSON-RPC error object.
 Error errorFromJson(const Json& error);
+
+// The client's own failures reuse the API's codes (kDeviceUnavailable: no connection or it was
+// lost; kTimeout: no answer in time) and say so in data["transport"], so that a caller can tell
+// "cupd is unreachable" from "cupd says the device is unavailable".
+bool isTransportError(const Error& error);
 
 }  // namespace cup::client

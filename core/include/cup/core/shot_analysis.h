@@ -1,0 +1,75 @@
+#pragma once
+// One shot's measurement of Ω, both routes, as cupd reports it (API.md shot summary
+// `analysis`): the reconstruction route on the reconstructed frames (petals, direction, a start
+// for the fit), then the light-spring model fitted to the dark-subtracted raw frame (the
+// reported Ω unless its χ² says the model does not describe the frame), theory beside both.
+// Used by the daemon's shot pipeline and by cup-bench lightspring. Pure computation; reentrant
+// (the fit uses up to `fitThreads` threads inside and starts none that outlive the call).
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <cup/core/cube.h>
+#include <cup/core/expected.h>
+#include <cup/core/lightspring.h>
+#include <cup/core/model_fit.h>
+#include <cup/core/rotation_analysis.h>
+
+namespace cup::core {
+
+struct ShotAnalysisInput {
+    const Image* measurement = nullptr;  // dark-subtracted raw frame, ADU
+    const Image* mask = nullptr;         // what the reconstruction used (calibrated or nominal)
+    const Cube* reconstruction = nullptr;  // may be null: then no reconstruction route
+    LightSpringSource source;
+    double commandedDelay = 0;  // s, for theory
+    std::size_t frames = 32;
+    double shearPixelsPerFrame = 1;
+    double frameInterval = 2e-12;  // s
+    ModelFitNoise noise;
+    std::optional<double> psfSigmaPx;  // the calibrated sensor PSF
+    double saturationAdu = 0;          // 0: none
+    bool fit = true;                   // false: reconstruction route only
+    int fitThreads = 2;
+};
+
+struct ShotAnalysis {
+    // "model-fit": the fit is trusted; "reconstruction": it is not (or was not run) and the
+    // reconstruction route is confident; "none": neither, and Ω, its stderr and the relative
+    // error are NaN (the routes' own values stay in recon…/fit… with the warnings saying why).
+    std::string method;
+    // The reconstruction route's dominant angular harmonic; |l1 − l2| when the model fit is
+    // trusted (its χ² shows the frame has the model's petals; a warning says if the
+    // reconstructed frames disagreed); 0 when nothing counted them.
+    int petals = 0;
+    int reconPetals = 0;  // the reconstruction route's own count (0: no such route)
+    std::string direction;  // ccw | cw | still; empty when method is "none"
+    double omegaDegPerPs = 0;
+    double omegaStderrDegPerPs = 0;
+    double theoryOmegaDegPerPs = 0;
+    double relativeError = 0;  // (Ω − theory) / |theory|; Ω itself when theory is 0
+    std::optional<double> reconOmegaDegPerPs;
+    std::optional<double> reconRelativeError;  // as relativeError, for the reconstruction route
+    std::optional<double> fitOmegaDegPerPs;    // whenever the fit ran, trusted or not
+    std::optional<double> fitStderrDegPerPs;
+    bool fitTrusted = false;
+    double reducedChi2Roi = 0;
+    double reducedChi2All = 0;
+    int fitIterations = 0;
+    double fitSeconds = 0;
+    std::vector<FittedParameter> parameters;
+    // The reconstruction route's frames that entered its line fit (the dim pulse edges do not):
+    // mid times and unwrapped petal angles relative to the brightest frame, CCW, y up.
+    std::vector<double> timesPs;
+    std::vector<double> anglesDeg;
+    std::vector<std::string> warnings;
+};
+
+// Bad input (a null measurement or mask, an invalid source, a reconstruction whose shape is not
+// frames × mask) is an Error; a frame that is no light spring, or one either route cannot read,
+// is a result whose `method` and `warnings` say so. A model-fit error on a valid input (e.g. a
+// measurement of the wrong height) is reported as a warning, and the reconstruction route stands.
+Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& input);
+
+}  // namespace cup::core

@@ -1,0 +1,73 @@
+#pragma once
+// The calibrations in force (calibrate.dark / .psf / .mask, API.md; PHYSICS.md): the dark
+// frame subtracted from every shot, the sensor PSF, and the measured mask (Focus-mode image
+// deconvolved by the PSF) that reconstructions and fits use instead of the nominal one. Each
+// knows what it was taken with, so that calibration.get can say when it is stale: the mask
+// once the DMD shows another pattern, the dark once the sensor geometry changed.
+// Thread-safe (one mutex; values are copied out).
+
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include <cup/core/calibration.h>
+#include <cup/core/cube.h>
+
+namespace cup::daemon {
+
+using Json = nlohmann::json;
+
+struct DarkCalibration {
+    core::Image frame;  // mean ADU per sensor pixel
+    std::string time;
+    std::size_t frames = 0;
+    double meanAdu = 0;
+    double stdAdu = 0;
+};
+
+struct PsfCalibration {
+    core::Psf psf;
+    std::string time;
+    std::size_t frames = 0;
+};
+
+struct MaskCalibrationRecord {
+    core::Image mask;         // H × W, calibrated
+    std::string maskSha256;   // of the DMD pattern it was measured with
+    std::string time;
+    std::size_t frames = 0;
+    double shiftRowsPx = 0, shiftColumnsPx = 0;
+    double blurPxEstimate = 0;
+    double correlationWithNominal = 0;
+    std::vector<std::string> warnings;
+};
+
+class CalibrationStore {
+public:
+    void setDark(DarkCalibration dark);
+    void setPsf(PsfCalibration psf);
+    void setMask(MaskCalibrationRecord mask);
+    std::optional<DarkCalibration> dark() const;
+    std::optional<PsfCalibration> psf() const;
+    std::optional<MaskCalibrationRecord> mask() const;
+
+    // The calibrated mask when it matches the DMD pattern now shown (sha256), else none.
+    std::optional<core::Image> maskFor(const std::string& dmdSha256) const;
+    // The dark frame if it fits the sensor frame now read out.
+    std::optional<core::Image> darkFor(std::size_t rows, std::size_t columns) const;
+
+    // calibration.get: times, statistics and staleness against the DMD pattern and sensor
+    // geometry in use now.
+    Json describe(const std::string& dmdSha256, std::size_t rows, std::size_t columns) const;
+
+private:
+    mutable std::mutex mutex_;
+    std::optional<DarkCalibration> dark_;
+    std::optional<PsfCalibration> psf_;
+    std::optional<MaskCalibrationRecord> mask_;
+};
+
+}  // namespace cup::daemon

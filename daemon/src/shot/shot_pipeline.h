@@ -1,0 +1,70 @@
+#pragma once
+// One shot end to end (API.md shot.acquire; ARCHITECTURE.md "Data flow of one shot"): stage →
+// DMD check → streak → arm → trigger → read → dark-subtract → reconstruct with the calibrated
+// mask → analyse (both routes; the model fit is reported) → save → shot.done, with timings per
+// stage and shot.progress events (throttled to ≤ 10/s). recon.run re-reconstructs a stored raw
+// frame. Runs on the job runner's thread.
+
+#include <chrono>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include <cup/core/expected.h>
+#include <cup/daemon/calibration_store.h>
+#include <cup/daemon/config.h>
+#include <cup/daemon/event_bus.h>
+#include <cup/daemon/jobs.h>
+#include <cup/daemon/lab.h>
+#include <cup/daemon/shot_store.h>
+#include <cup/proto/method_table.h>
+
+#include "acquisition.h"
+
+namespace cup::daemon {
+
+struct ReconstructionParams {
+    std::string algorithm = "admm-tv";
+    int iterations = 60;
+    std::optional<double> rho;
+    std::optional<double> lambda;
+    std::optional<double> tvWeight;
+    Json toJson() const;
+};
+
+struct ShotParams {
+    std::optional<double> delayFs;
+    bool reconstruct = true;
+    bool analyze = true;
+    bool save = true;
+    ReconstructionParams reconstruction;
+    std::string label;
+    double timeoutS = 120;
+};
+
+// From validated shot.acquire / recon.run params; checks algorithm names and limits.
+Expected<ShotParams> readShotParams(const proto::Params& params, int maxIterations);
+
+class ShotPipeline {
+public:
+    ShotPipeline(Lab& lab, Acquisition& acquisition, CalibrationStore& calibrations,
+                 ShotStore* store, EventBus& bus, const DaemonConfig& config);
+
+    Expected<Json> acquire(const ShotParams& params, JobContext& job);
+    Expected<Json> reconstructStored(const std::string& shotId, const ShotParams& params,
+                                     JobContext& job);
+
+private:
+    struct Outcome;
+    Status reconstructAndAnalyze(Outcome& shot, const ShotParams& params, JobContext& job);
+
+    Lab& lab_;
+    Acquisition& acquisition_;
+    CalibrationStore& calibrations_;
+    ShotStore* store_;
+    EventBus& bus_;
+    const DaemonConfig& config_;
+};
+
+}  // namespace cup::daemon
