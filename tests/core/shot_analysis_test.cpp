@@ -248,7 +248,9 @@ TEST(ShotAnalysis, BlankFrameGivesNoOmega) {
     }
 }
 
-TEST(ShotAnalysis, UniformLightGivesNoOmega) {
+// Slow: on a frame that is no light spring the fit scans and rescans its whole range (minutes
+// under the sanitizers), so the sanitizer pass leaves it out.
+TEST(ShotAnalysis, SlowUniformLightGivesNoOmega) {
     Shot shot = makeShot(1, -1, 30);
     Image flat(shot.measurement.height(), shot.measurement.width());
     // A uniform lamp seen through the mask and the sweep.
