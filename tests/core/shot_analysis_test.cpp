@@ -176,6 +176,28 @@ TEST(ShotAnalysis, BothSensesAndOddPetals) {
     }
 }
 
+TEST(ShotAnalysis, ATrustedFitOverrulesAReconstructionThatMiscountsThePetals) {
+    const Shot shot = makeShot(1, -1, 30);
+    // Frames that show three petals where the raw frame holds a two-petal light spring.
+    SceneGeometry scene;
+    scene.height = scene.width = kSize;
+    scene.frames = kFrames;
+    scene.frameInterval = kFrameInterval;
+    auto other = renderLightSpring({2, -1, psToSeconds(40), fsToSeconds(48)}, fsToSeconds(30),
+                                   scene);
+    ASSERT_TRUE(other);
+    ShotAnalysisInput in = inputFor(shot);
+    in.reconstruction = &*other;
+    auto a = analyzeShot(in);
+    ASSERT_TRUE(a) << a.error().describe();
+    SCOPED_TRACE(describe(*a));
+    EXPECT_EQ(a->method, "model-fit");
+    EXPECT_EQ(a->reconPetals, 3);
+    EXPECT_EQ(a->petals, 2);
+    EXPECT_TRUE(mentions(*a, "dominant harmonic is 3"));
+    EXPECT_LT(std::abs(a->relativeError), 0.01);
+}
+
 TEST(ShotAnalysis, WithoutReconstructionTheFitStillMeasures) {
     const Shot shot = makeShot(1, -1, 30);
     auto a = analyzeShot(inputFor(shot, /*withReconstruction=*/false));

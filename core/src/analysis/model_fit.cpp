@@ -22,10 +22,14 @@ namespace {
 
 constexpr std::size_t kScanCandidates = 3;
 // How far the solve may move the beam from the scan's start (px, frames) before the scan is
-// repeated about the solved position. The mask's code decorrelates over a pixel; ordinary
-// reconstructions put the centre within ~0.5 px, and a rescan costs a scan and four probes.
-constexpr double kRescanShiftPx = 1.0;
-constexpr double kRescanShiftFrames = 1.0;
+// repeated about the solved position. The reconstruction route's centre is usually 1–3 px
+// off (its centroid follows the petals) and its envelope within ~1.5 frames, which the scan
+// tolerates; a reconstruction that traded rows for time (4–20 px, 4–17 frames seen) is what
+// leaves a fast pattern's δω unfound. A rescan costs a scan and four probes.
+constexpr double kRescanShiftPx = 4.0;
+constexpr double kRescanShiftFrames = 2.0;
+// Frames the model does not describe this badly (no light spring) are not worth a second look.
+constexpr double kRescanChi2 = 3.0;
 
 // The measurement-sized picture of a model known over `region`: the background elsewhere.
 Image fullFrame(std::size_t rows, std::size_t cols, const fit::Region& region,
@@ -79,7 +83,8 @@ Expected<ModelFitResult> fitLightSpring(const ModelFitInput& in) {
     // the raw frame only through the mask's code, which decorrelates within a pixel: a start
     // centre a few pixels off (a reconstruction can trade rows for time) leaves the true δω
     // no dip to find, while the solve still moves the beam into place. Then scan again there.
-    if (start.lightFound && best.usable) {
+    if (start.lightFound && best.usable &&
+        best.reducedCost <= kRescanChi2 * in.options.chi2Threshold) {
         const double moved = std::hypot(best.params[fit::kCentreX] - shape[fit::kCentreX],
                                         best.params[fit::kCentreY] - shape[fit::kCentreY]);
         const double shifted = std::abs(best.params[fit::kCentreT] - shape[fit::kCentreT]);
@@ -88,6 +93,7 @@ Expected<ModelFitResult> fitLightSpring(const ModelFitInput& in) {
             for (int p : {fit::kCentreX, fit::kCentreY, fit::kCentreT, fit::kWidth, fit::kBlur}) {
                 placed[static_cast<std::size_t>(p)] = best.params[static_cast<std::size_t>(p)];
             }
+            fit::clampInto(limits, placed);
             std::vector<double> beats = extra;
             beats.push_back(best.params[fit::kBeat]);
             const fit::Setup rescan =
