@@ -270,9 +270,7 @@ TEST(ShotAnalysis, BlankFrameGivesNoOmega) {
     }
 }
 
-// Slow: on a frame that is no light spring the fit scans and rescans its whole range (minutes
-// under the sanitizers), so the sanitizer pass leaves it out.
-TEST(ShotAnalysis, SlowUniformLightGivesNoOmega) {
+TEST(ShotAnalysis, UniformLightGivesNoOmega) {
     Shot shot = makeShot(1, -1, 30);
     Image flat(shot.measurement.height(), shot.measurement.width());
     // A uniform lamp seen through the mask and the sweep.

@@ -213,12 +213,12 @@ TEST_F(Shot, CameraFaultFailsTheShotNamingTheDeviceAndTheNextShotWorks) {
 
 TEST_F(Shot, AClientThatLeavesMidShotLosesNothing) {
     auto watcher = connect();
-    ASSERT_TRUE(watcher.call("events.subscribe", {{"topics", {"shot.done"}}}));
+    ASSERT_TRUE(watcher.call("events.subscribe", {{"topics", {"shot.started", "shot.done"}}}));
     {
         auto leaver = connect();
         ASSERT_TRUE(leaver.sendRaw(R"({"jsonrpc":"2.0","method":"shot.acquire","params":{"iterations":10},"id":1})" "\n"));
-        auto started = nextEventOf(watcher, "shot.done", milliseconds(1));  // nothing yet
-        (void)started;
+        // The shot has begun (it holds the instruments) before its client goes away.
+        ASSERT_FALSE(nextEventOf(watcher, "shot.started", milliseconds(60000)).is_null());
     }  // closed before the reply
     Json done = nextEventOf(watcher, "shot.done", milliseconds(300000));
     ASSERT_FALSE(done.is_null());

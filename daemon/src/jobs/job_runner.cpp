@@ -179,7 +179,6 @@ void JobRunner::run() {
         // Free before the reply goes out: a client that submits its next job the moment it
         // has the answer must not find this one still "running".
         running_.reset();
-        idle_.notify_all();
         lock.unlock();
         if (done) done(outcome);
         lock.lock();

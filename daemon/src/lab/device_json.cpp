@@ -3,7 +3,7 @@
 #include <cup/core/units.h>
 #include <cup/daemon/lab.h>
 
-#include "../util/json_fields.h"
+#include <cup/drivers/device_config_fields.h>
 
 namespace cup::daemon {
 
@@ -160,83 +160,76 @@ Expected<Json> Lab::deviceDetail(const std::string& name) const {
 }
 
 Expected<Json> Lab::configureDevice(const std::string& name, const Json& settings) {
+    using drivers::ConfigFields;
     CUP_TRY(device(name, true));
-    const JsonFields f(settings, "settings");
+    auto open = [&](std::initializer_list<std::string_view> known) {
+        return ConfigFields::open(settings, "settings", known);
+    };
     if (name == "camera") {
-        CUP_TRY(f.check({"offset_x", "offset_y", "width", "height", "binning_horizontal",
-                         "binning_vertical", "pixel_format", "exposure_us", "trigger"}));
+        auto f = open({"offset_x", "offset_y", "width", "height", "binning_horizontal",
+                       "binning_vertical", "pixel_format", "exposure_us", "trigger"});
+        if (!f) return fail(std::move(f).error());
         drivers::CameraSettings s = devices_.camera->desired();
-        if (f.has("offset_x")) CUP_ASSIGN(s.offsetX, f.integer("offset_x", 0, 65535));
-        if (f.has("offset_y")) CUP_ASSIGN(s.offsetY, f.integer("offset_y", 0, 65535));
-        if (f.has("width")) CUP_ASSIGN(s.width, f.integer("width", 1, 65535));
-        if (f.has("height")) CUP_ASSIGN(s.height, f.integer("height", 1, 65535));
-        if (f.has("binning_horizontal")) CUP_ASSIGN(s.binningHorizontal, f.integer("binning_horizontal", 1, 16));
-        if (f.has("binning_vertical")) CUP_ASSIGN(s.binningVertical, f.integer("binning_vertical", 1, 16));
-        if (f.has("pixel_format")) {
-            std::string format;
-            CUP_ASSIGN(format, f.choice("pixel_format", {"Mono8", "Mono16"}));
-            s.pixelFormat = format == "Mono8" ? drivers::PixelFormat::kMono8 : drivers::PixelFormat::kMono16;
-        }
-        if (f.has("exposure_us")) {
-            double us = 0;
-            CUP_ASSIGN(us, f.number("exposure_us", 1, 60e6));
-            s.exposure = units::usToSeconds(us);
-        }
-        if (f.has("trigger")) {
-            std::string trigger;
-            CUP_ASSIGN(trigger, f.choice("trigger", {"software", "external"}));
-            s.trigger = trigger == "software" ? drivers::TriggerSource::kSoftware
-                                              : drivers::TriggerSource::kExternal;
-        }
+        CUP_TRY(f->read("offset_x", s.offsetX, 0, 65535));
+        CUP_TRY(f->read("offset_y", s.offsetY, 0, 65535));
+        CUP_TRY(f->read("width", s.width, 1, 65535));
+        CUP_TRY(f->read("height", s.height, 1, 65535));
+        CUP_TRY(f->read("binning_horizontal", s.binningHorizontal, 1, 16));
+        CUP_TRY(f->read("binning_vertical", s.binningVertical, 1, 16));
+        std::string format = drivers::toString(s.pixelFormat);
+        CUP_TRY(f->readChoice("pixel_format", format, {"Mono8", "Mono16"}));
+        s.pixelFormat = format == "Mono8" ? drivers::PixelFormat::kMono8 : drivers::PixelFormat::kMono16;
+        double us = units::secondsToUs(s.exposure);
+        CUP_TRY(f->read("exposure_us", us, 1, 60e6));
+        s.exposure = units::usToSeconds(us);
+        std::string trigger = drivers::toString(s.trigger);
+        CUP_TRY(f->readChoice("trigger", trigger, {"software", "external"}));
+        s.trigger = trigger == "software" ? drivers::TriggerSource::kSoftware
+                                          : drivers::TriggerSource::kExternal;
         auto applied = devices_.camera->configure(s);
         if (!applied) return fail(std::move(applied).error());
     } else if (name == "streak") {
-        CUP_TRY(f.check({"time_range_ps", "mcp_gain", "mode", "shutter"}));
+        auto f = open({"time_range_ps", "mcp_gain", "mode", "shutter"});
+        if (!f) return fail(std::move(f).error());
         drivers::StreakUnitSettings s = devices_.streak->desired();
-        if (f.has("time_range_ps")) {
-            double ps = 0;
-            CUP_ASSIGN(ps, f.number("time_range_ps", 1, 1e9));
-            s.timeRange = units::psToSeconds(ps);
-        }
-        if (f.has("mcp_gain")) CUP_ASSIGN(s.mcpGain, f.integer("mcp_gain", 0, 255));
-        if (f.has("mode")) {
-            std::string mode;
-            CUP_ASSIGN(mode, f.choice("mode", {"Focus", "Operate"}));
-            s.mode = mode == "Focus" ? drivers::StreakMode::kFocus : drivers::StreakMode::kOperate;
-        }
-        if (f.has("shutter")) {
-            std::string shutter;
-            CUP_ASSIGN(shutter, f.choice("shutter", {"Open", "Closed"}));
-            s.shutter = shutter == "Open" ? drivers::Shutter::kOpen : drivers::Shutter::kClosed;
-        }
+        double ps = units::secondsToPs(s.timeRange);
+        CUP_TRY(f->read("time_range_ps", ps, 1, 1e9));
+        s.timeRange = units::psToSeconds(ps);
+        CUP_TRY(f->read("mcp_gain", s.mcpGain, 0, 255));
+        std::string mode = drivers::toString(s.mode);
+        CUP_TRY(f->readChoice("mode", mode, {"Focus", "Operate"}));
+        s.mode = mode == "Focus" ? drivers::StreakMode::kFocus : drivers::StreakMode::kOperate;
+        std::string shutter = drivers::toString(s.shutter);
+        CUP_TRY(f->readChoice("shutter", shutter, {"Open", "Closed"}));
+        s.shutter = shutter == "Open" ? drivers::Shutter::kOpen : drivers::Shutter::kClosed;
         auto applied = devices_.streak->configure(s);
         if (!applied) return fail(std::move(applied).error());
     } else if (name == "stage") {
-        CUP_TRY(f.check({drivers::kStageVelocityField, drivers::kStageAccelerationField,
-                         drivers::kStageSoftLimitsField, drivers::kStageInPositionWindowField,
-                         drivers::kStageSettleTimeField}));
+        auto f = open({drivers::kStageVelocityField, drivers::kStageAccelerationField,
+                       drivers::kStageSoftLimitsField, drivers::kStageInPositionWindowField,
+                       drivers::kStageSettleTimeField});
+        if (!f) return fail(std::move(f).error());
         drivers::StageSettings s;
-        if (f.has(drivers::kStageVelocityField)) CUP_ASSIGN(s.velocityUmPerS, f.number(drivers::kStageVelocityField, 1e-3, 1e6));
-        if (f.has(drivers::kStageAccelerationField)) CUP_ASSIGN(s.accelerationUmPerS2, f.number(drivers::kStageAccelerationField, 1e-3, 1e8));
-        if (f.has(drivers::kStageInPositionWindowField)) CUP_ASSIGN(s.inPositionWindowUm, f.number(drivers::kStageInPositionWindowField, 1e-4, 1e3));
-        if (f.has(drivers::kStageSettleTimeField)) {
-            int ms = 0;
-            CUP_ASSIGN(ms, f.integer(drivers::kStageSettleTimeField, 0, 60000));
-            s.settleTime = drivers::Milliseconds(ms);
-        }
-        if (f.has(drivers::kStageSoftLimitsField)) {
-            const Json& l = settings.at(drivers::kStageSoftLimitsField);
-            if (!l.is_array() || l.size() != 2 || !l[0].is_number() || !l[1].is_number() ||
-                l[0].get<double>() >= l[1].get<double>()) {
-                return Error::invalidParams(f.field(drivers::kStageSoftLimitsField),
-                                            "[min_um, max_um] with min < max", l.dump());
+        CUP_TRY(f->read(drivers::kStageVelocityField, s.velocityUmPerS, 1e-3, 1e6));
+        CUP_TRY(f->read(drivers::kStageAccelerationField, s.accelerationUmPerS2, 1e-3, 1e8));
+        CUP_TRY(f->read(drivers::kStageInPositionWindowField, s.inPositionWindowUm, 1e-4, 1e3));
+        std::optional<int> settleMs;
+        CUP_TRY(f->read(drivers::kStageSettleTimeField, settleMs, 0, 60000));
+        if (settleMs) s.settleTime = drivers::Milliseconds(*settleMs);
+        if (f->has(drivers::kStageSoftLimitsField)) {
+            std::array<double, 2> limits{};
+            CUP_TRY(f->readArray(drivers::kStageSoftLimitsField, limits, -1e6, 1e6));
+            if (limits[0] >= limits[1]) {
+                return Error::invalidParams(f->field(drivers::kStageSoftLimitsField),
+                                            "[min_um, max_um] with min < max",
+                                            f->raw(drivers::kStageSoftLimitsField).dump());
             }
-            s.softLimitsUm = drivers::StageLimitsUm{l[0].get<double>(), l[1].get<double>()};
+            s.softLimitsUm = drivers::StageLimitsUm{limits[0], limits[1]};
         }
         auto applied = devices_.stage->configure(s);
         if (!applied) return fail(std::move(applied).error());
     } else {
-        CUP_TRY(f.check({}));  // the mask is dmd.load_mask's job
+        CUP_TRY(open({}));  // the mask is dmd.load_mask's job
     }
     return deviceDetail(name);
 }

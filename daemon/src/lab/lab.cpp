@@ -8,7 +8,7 @@
 #include <cup/sim/lab.h>
 #include <cup/sim/streak_settings.h>
 
-#include "../util/json_fields.h"
+#include <cup/drivers/device_config_fields.h>
 
 namespace cup::daemon {
 
@@ -21,27 +21,23 @@ constexpr const char* kDeviceNames[] = {"camera", "streak", "dmd", "stage"};
 Status readGeometry(const Json& cup, CupGeometry& geometry, std::uint64_t& maskSeed,
                     double& maskFill) {
     if (cup.is_null()) return ok();
-    const JsonFields f(cup, "cup");
-    CUP_TRY(f.check({"frames", "height", "width", "shear_px_per_frame", "mask_seed", "mask_fill",
-                     "time_range_ps", "mcp_gain", "gain_adu_per_e", "excess_noise_factor",
-                     "read_noise_e"}));
-    if (f.has("gain_adu_per_e")) CUP_ASSIGN(geometry.gainAduPerE, f.number("gain_adu_per_e", 1e-4, 1e4));
-    if (f.has("excess_noise_factor")) CUP_ASSIGN(geometry.excessNoiseFactor, f.number("excess_noise_factor", 1, 10));
-    if (f.has("read_noise_e")) CUP_ASSIGN(geometry.readNoiseE, f.number("read_noise_e", 0, 1e4));
-    if (f.has("time_range_ps")) CUP_ASSIGN(geometry.timeRangePs, f.number("time_range_ps", 1, 1e9));
-    if (f.has("mcp_gain")) CUP_ASSIGN(geometry.mcpGain, f.integer("mcp_gain", 0, 255));
-    if (f.has("frames")) CUP_ASSIGN(geometry.frames, f.integer("frames", 2, 1024));
-    if (f.has("height")) CUP_ASSIGN(geometry.height, f.integer("height", 8, 4096));
-    if (f.has("width")) CUP_ASSIGN(geometry.width, f.integer("width", 8, 4096));
-    if (f.has("shear_px_per_frame")) {
-        CUP_ASSIGN(geometry.shearPixelsPerFrame, f.number("shear_px_per_frame", 0.1, 16));
-    }
-    if (f.has("mask_seed")) {
-        int seed = 0;
-        CUP_ASSIGN(seed, f.integer("mask_seed", 0, 2147483647));
-        maskSeed = static_cast<std::uint64_t>(seed);
-    }
-    if (f.has("mask_fill")) CUP_ASSIGN(maskFill, f.number("mask_fill", 0.01, 0.99));
+    auto opened = drivers::ConfigFields::open(
+        cup, "cup",
+        {"frames", "height", "width", "shear_px_per_frame", "mask_seed", "mask_fill",
+         "time_range_ps", "mcp_gain", "gain_adu_per_e", "excess_noise_factor", "read_noise_e"});
+    if (!opened) return fail(std::move(opened).error());
+    const drivers::ConfigFields& f = *opened;
+    CUP_TRY(f.read("frames", geometry.frames, 2, 1024));
+    CUP_TRY(f.read("height", geometry.height, 8, 4096));
+    CUP_TRY(f.read("width", geometry.width, 8, 4096));
+    CUP_TRY(f.read("shear_px_per_frame", geometry.shearPixelsPerFrame, 0.1, 16));
+    CUP_TRY(f.read("mask_seed", maskSeed));
+    CUP_TRY(f.read("mask_fill", maskFill, 0.01, 0.99));
+    CUP_TRY(f.read("time_range_ps", geometry.timeRangePs, 1, 1e9));
+    CUP_TRY(f.read("mcp_gain", geometry.mcpGain, 0, 255));
+    CUP_TRY(f.read("gain_adu_per_e", geometry.gainAduPerE, 1e-4, 1e4));
+    CUP_TRY(f.read("excess_noise_factor", geometry.excessNoiseFactor, 1, 10));
+    CUP_TRY(f.read("read_noise_e", geometry.readNoiseE, 0, 1e4));
     return ok();
 }
 

@@ -1,7 +1,7 @@
 #include <cup/core/units.h>
 #include <cup/daemon/lab.h>
 
-#include "../util/json_fields.h"
+#include <cup/drivers/device_config_fields.h>
 
 namespace cup::daemon {
 
@@ -22,20 +22,20 @@ Json SourceState::toJson() const {
 Expected<SourceState> updateSource(const SourceState& base, const Json& json,
                                    const std::string& where) {
     if (json.is_null()) return base;
-    const JsonFields f(json, where);
-    CUP_TRY(f.check({"l1", "l2", "tau_ps", "tau0_fs", "wavelength_nm", "beam_radius_um"}));
+    auto opened = drivers::ConfigFields::open(
+        json, where, {"l1", "l2", "tau_ps", "tau0_fs", "wavelength_nm", "beam_radius_um"});
+    if (!opened) return fail(std::move(opened).error());
+    const drivers::ConfigFields& f = *opened;
     SourceState s = base;
-    if (f.has("l1")) CUP_ASSIGN(s.l1, f.integer("l1", -20, 20));
-    if (f.has("l2")) CUP_ASSIGN(s.l2, f.integer("l2", -20, 20));
-    if (f.has("tau_ps")) CUP_ASSIGN(s.tauPs, f.number("tau_ps", 1e-3, 1e6));
-    if (f.has("tau0_fs")) CUP_ASSIGN(s.tau0Fs, f.number("tau0_fs", 1e-3, 1e9));
-    if (f.has("wavelength_nm")) CUP_ASSIGN(s.wavelengthNm, f.number("wavelength_nm", 100, 20000));
-    if (f.has("beam_radius_um")) {
-        if (json.at("beam_radius_um").is_null()) {
-            s.beamRadiusUm.reset();
-        } else {
-            CUP_ASSIGN(s.beamRadiusUm, f.number("beam_radius_um", 1e-3, 1e6));
-        }
+    CUP_TRY(f.read("l1", s.l1, -20, 20));
+    CUP_TRY(f.read("l2", s.l2, -20, 20));
+    CUP_TRY(f.read("tau_ps", s.tauPs, 1e-3, 1e6));
+    CUP_TRY(f.read("tau0_fs", s.tau0Fs, 1e-3, 1e9));
+    CUP_TRY(f.read("wavelength_nm", s.wavelengthNm, 100, 20000));
+    if (f.has("beam_radius_um") && f.raw("beam_radius_um").is_null()) {
+        s.beamRadiusUm.reset();
+    } else {
+        CUP_TRY(f.read("beam_radius_um", s.beamRadiusUm, 1e-3, 1e6));
     }
     if (s.l1 == s.l2) {
         return Error::invalidParams(f.field("l2"), "a charge different from l1",

@@ -139,9 +139,9 @@ void App::registerShotMethods() {
                          if (png) {
                              return Error::invalidParams("format", "npy for item cube (use montage or frame for png)", format);
                          }
-                         std::vector<float> values(cube.data(), cube.data() + cube.size());
-                         return encodedArray({cube.frames(), cube.height(), cube.width()}, "float32", format,
-                                             npyBytes({cube.frames(), cube.height(), cube.width()}, values));
+                         const std::vector<std::size_t> shape{cube.frames(), cube.height(), cube.width()};
+                         return encodedArray(shape, "float32", format,
+                                             npyBytes(shape, std::span<const float>(cube.data(), cube.size())));
                      }
                      core::Image image;
                      if (item == "frame") {
@@ -159,7 +159,7 @@ void App::registerShotMethods() {
                      auto bytes = png ? pngBytes(image)
                                       : Expected<std::vector<std::uint8_t>>(npyBytes(
                                             {image.height(), image.width()},
-                                            std::vector<float>(image.data(), image.data() + image.size())));
+                                            std::span<const float>(image.data(), image.size())));
                      if (!bytes) return fail(std::move(bytes).error());
                      return encodedArray({image.height(), image.width()}, png ? "uint16" : "float32", format, *bytes);
                  });

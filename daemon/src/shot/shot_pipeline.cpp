@@ -336,8 +336,8 @@ Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) 
         if (!m) return fail(std::move(m).error());
         shot.measurement = std::move(*m);
     } else {
-        // Without a dark frame the offset would read as light; the median of the sensor's
-        // darkest rows is the best stand-in.
+        // Without a dark frame the sensor's offset reads as light: the fit's background term
+        // takes it up, and the warning says the shot is uncalibrated.
         core::Image zero(shot.raw.height, shot.raw.width);
         auto m = core::subtractDark(shot.raw, zero);
         if (!m) return fail(std::move(m).error());
@@ -387,8 +387,6 @@ Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) 
         record.reconstruction = params.reconstruction.toJson();
         record.effectiveConfig = config_.effective;
         record.softwareVersion = kVersion;
-        // The file carries its own path's name; the summary says where it is.
-        summary["timings_ms"]["save"] = 0;
         auto path = store_->save(std::move(record));
         if (!path) {
             Error e = std::move(path).error();
@@ -417,13 +415,12 @@ Expected<Json> ShotPipeline::reconstructStored(const std::string& shotId, const 
     shot.delayFs = old.contains("delay_fs") && old["delay_fs"].is_number()
                        ? std::optional<double>(old["delay_fs"].get<double>())
                        : std::nullopt;
-    auto source = updateSource(lab_.source(), old.value("source", Json::object()).contains("l1")
-                                                  ? Json{{"l1", old["source"]["l1"]},
-                                                         {"l2", old["source"]["l2"]},
-                                                         {"tau_ps", old["source"]["tau_ps"]},
-                                                         {"tau0_fs", old["source"]["tau0_fs"]}}
-                                                  : Json(nullptr),
-                               "source");
+    // The source the shot was taken with, not the one configured now.
+    Json storedSource = Json::object();
+    for (const char* key : {"l1", "l2", "tau_ps", "tau0_fs", "wavelength_nm"}) {
+        if (old.contains("source") && old["source"].contains(key)) storedSource[key] = old["source"][key];
+    }
+    auto source = updateSource(lab_.source(), storedSource, "source");
     if (!source) return fail(std::move(source).error());
     shot.source = *source;
     shot.raw = stored->raw;

@@ -89,7 +89,6 @@ private:
     const std::size_t maxQueue_;
     mutable std::mutex mutex_;
     std::condition_variable wake_;
-    std::condition_variable idle_;
     std::deque<std::shared_ptr<Job>> pending_;
     std::shared_ptr<Job> running_;
     std::map<std::string, std::shared_ptr<Job>> jobs_;  // the last kKept, by id
