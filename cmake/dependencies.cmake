@@ -14,7 +14,7 @@ endif()
 if(CUP_BUILD_BENCH)
     find_package(benchmark REQUIRED)
 endif()
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs dnn)
 find_package(Ceres REQUIRED)
 # Shot files (daemon/storage.cmake). HDF5::HDF5 covers C and C++; FindHDF5 needs C enabled.
 find_package(HDF5 REQUIRED COMPONENTS C CXX)

@@ -8,6 +8,10 @@ add_library(cup_core STATIC
     src/cup_operator.cpp
     src/sci_operator.cpp
     src/tv_denoiser.cpp
+    # denoise: the learned FFDNet denoiser (OpenCV DNN), its tiling and where its model lives
+    src/denoise/cnn_denoiser.cpp
+    src/denoise/tile_plan.cpp
+    src/denoise/model_path.cpp
     src/solver_params.cpp
     src/solver_common.cpp
     src/gap_solver.cpp
@@ -39,6 +43,7 @@ add_library(cup_core STATIC
     src/analysis/model_fit_report.cpp
     src/analysis/model_fit_stages.cpp
     src/analysis/shot_analysis.cpp
+    src/analysis/sweep_fit.cpp
 )
 add_library(cup::core ALIAS cup_core)
 target_include_directories(cup_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -47,3 +52,6 @@ target_include_directories(cup_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 target_link_libraries(cup_core PUBLIC OpenMP::OpenMP_CXX
                       PRIVATE ${OpenCV_LIBS} Ceres::ceres cup::warnings)
 target_include_directories(cup_core SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+# The committed model's folder, for this one file only (a change does not rebuild the core).
+set_source_files_properties(src/denoise/model_path.cpp PROPERTIES
+    COMPILE_DEFINITIONS "CUP_MODELS_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/models\"")

@@ -19,9 +19,14 @@ add_library(cup_daemon STATIC
     src/methods/instrument_methods.cpp
     src/methods/shot_methods.cpp
     src/methods/sim_methods.cpp
+    src/methods/sweep_methods.cpp
     src/shot/acquisition.cpp
     src/shot/calibration_store.cpp
     src/shot/shot_pipeline.cpp
+    src/sweep/sweep_manager.cpp
+    src/sweep/sweep_plan.cpp
+    src/sweep/sweep_record.cpp
+    src/sweep/sweep_state.cpp
 )
 add_library(cup::daemon ALIAS cup_daemon)
 target_include_directories(cup_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -31,6 +36,8 @@ target_link_libraries(cup_daemon PUBLIC cup::proto cup::core cup::drivers Thread
                       PRIVATE cup::sim spdlog::spdlog opencv_core opencv_imgcodecs cup::warnings)
 # HDF5 shot files and the npy/png encodings (daemon/src/storage/).
 include(${CMAKE_CURRENT_SOURCE_DIR}/storage.cmake OPTIONAL)
+# The operator's pictures (daemon/src/pictures/).
+include(${CMAKE_CURRENT_SOURCE_DIR}/pictures.cmake)
 
 add_executable(cupd src/main.cpp)
 target_link_libraries(cupd PRIVATE cup::daemon CLI11::CLI11 spdlog::spdlog cup::warnings)

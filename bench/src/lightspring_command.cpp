@@ -117,7 +117,8 @@ void addLightSpringCommand(CLI::App& app, int* exitCode) {
     auto* maskOption = cmd->add_option("--mask", o->maskKind, "calibrated | nominal")
                            ->capture_default_str();
     maskOption->check(CLI::IsMember({"calibrated", "nominal"}));
-    cmd->add_option("--algorithm", o->algorithm, "gap-tv | admm-tv")->capture_default_str();
+    cmd->add_option("--algorithm", o->algorithm, "gap-tv | admm-tv | pnp-ffdnet")
+        ->capture_default_str();
     cmd->add_option("--iterations", o->iterations, "solver iterations")->capture_default_str();
     cmd->add_option("--tv-weight", o->tvWeight, "TV weight (data normalised)")
         ->capture_default_str();

@@ -10,6 +10,7 @@ add_library(cup_cupctl STATIC
     daemon_commands.cpp
     shot_commands.cpp
     instrument_commands.cpp
+    sweep_commands.cpp
 )
 add_library(cup::cupctl ALIAS cup_cupctl)
 target_include_directories(cup_cupctl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -35,5 +35,6 @@ void addTheoryCommand(CLI::App& app, int* exitCode);
 void addDaemonCommands(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCode);
 void addShotCommands(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCode);
 void addInstrumentCommands(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCode);
+void addSweepCommands(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCode);
 
 }  // namespace cup::cupctl

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
     cup::cupctl::addDaemonCommands(app, target, &exitCode);
     cup::cupctl::addShotCommands(app, target, &exitCode);
     cup::cupctl::addInstrumentCommands(app, target, &exitCode);
+    cup::cupctl::addSweepCommands(app, target, &exitCode);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

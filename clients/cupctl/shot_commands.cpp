@@ -29,7 +29,44 @@ struct ShotOptions {
     std::optional<int> iterations;
     std::optional<double> timeoutS;
     bool json = false;
+    bool show = false;          // fetch the shot's pictures and write them
+    std::string showDir = ".";  // where
 };
+
+Status writeFile(const std::string& path, const std::string& bytes);
+
+// `shot --show`: the shot's pictures through shot.data, written as DIR/<id>.<item>.png; the
+// paths go to stdout (to stderr with --json, whose stdout is the summary alone). A picture
+// the shot does not have (no reconstruction: no montage, no angles) is a note, not a failure.
+Status showPictures(Session& session, const Json& summary, const ShotOptions& o) {
+    const std::string shotId = scalar(summary.value("shot_id", Json()));
+    if (summary.value("file", Json()).is_null()) {
+        return localError(ErrorCode::kInvalidState,
+                          "shot " + shotId + " was not saved (save false): it has no pictures");
+    }
+    std::ostream& out = o.json ? std::cerr : std::cout;
+    for (const char* item : {"montage", "angles", "streak"}) {
+        auto data = session.call("shot.data",
+                                 Json{{"shot_id", shotId}, {"item", item}, {"format", "png"}},
+                                 kLongWait);
+        if (!data && data.error().code == ErrorCode::kNotFound) {
+            std::cerr << "no " << item << " picture: " << data.error().message << "\n";
+            continue;
+        }
+        if (!data) return fail(std::move(data).error());
+        if (!data->is_object() || !data->contains("data") || !(*data)["data"].is_string()) {
+            return localError(ErrorCode::kInternal,
+                              std::string("shot.data answered without base64 `data` for ") + item);
+        }
+        auto bytes = decodeBase64((*data)["data"].get_ref<const std::string&>());
+        if (!bytes) return fail(std::move(bytes).error());
+        const std::filesystem::path path =
+            std::filesystem::path(o.showDir) / (shotId + "." + item + ".png");
+        CUP_TRY(writeFile(path.string(), *bytes));
+        out << item << ": " << path.string() << "\n";
+    }
+    return ok();
+}
 
 Json shotParams(const ShotOptions& o) {
     Json p = Json::object();
@@ -43,6 +80,17 @@ Json shotParams(const ShotOptions& o) {
 }
 
 Status runShot(Session& session, const ShotOptions& o) {
+    if (o.show && !o.wait) {
+        return localError(ErrorCode::kInvalidParams,
+                          "--show needs the shot's result: drop --no-wait");
+    }
+    if (o.show) {
+        std::error_code ec;
+        if (!std::filesystem::is_directory(o.showDir, ec)) {
+            return localError(ErrorCode::kInvalidParams,
+                              "--show-dir " + o.showDir + " is not a folder");
+        }
+    }
     if (!o.wait) {
         auto started = session.call("shot.acquire", shotParams(o));
         if (!started) return fail(std::move(started).error());
@@ -75,6 +123,7 @@ Status runShot(Session& session, const ShotOptions& o) {
     progress.finish();
     if (!summary) return fail(std::move(summary).error());
     std::cout << (o.json ? summary->dump() + "\n" : formatShotSummary(*summary));
+    if (o.show) return showPictures(session, *summary, o);
     return ok();
 }
 
@@ -159,6 +208,11 @@ void addShotCommands(CLI::App& app, const std::shared_ptr<Target>& target, int* 
     acquire->add_option("--iterations", shot->iterations, "solver iterations");
     acquire->add_option("--timeout-s", shot->timeoutS, "the shot's own deadline in cupd, s");
     acquire->add_flag("--json", shot->json, "print cupd's result as one line of JSON");
+    acquire->add_flag("--show", shot->show,
+                      "then write the shot's pictures (montage, angles, streak) as PNG files "
+                      "and print their paths");
+    acquire->add_option("--show-dir", shot->showDir,
+                        "folder for the --show pictures (default: the current one)");
     acquire->callback([=] {
         *exitCode = runWithSession(*target, "shot", [&](Session& s) { return runShot(s, *shot); });
     });

@@ -1,4 +1,5 @@
 // The explicit registry of solvers by name (no static self-registration).
+#include <cup/core/cnn_denoiser.h>
 #include <cup/core/solver.h>
 #include <cup/core/tv_denoiser.h>
 
@@ -16,9 +17,22 @@ std::unique_ptr<Denoiser> makeTv(const SolverParams& params) {
     return std::make_unique<TvDenoiser>(options);
 }
 
+// PnP-SCI's FFDNet schedule (σ = 50, 25, 12, 6 on the 0–255 scale, a quarter of the
+// iterations each), in the [0, 1] units the model was trained in.
+std::vector<double> ffdnetSchedule(int iterations) {
+    constexpr double kLevels[] = {50.0 / 255, 25.0 / 255, 12.0 / 255, 6.0 / 255};
+    std::vector<double> schedule(static_cast<std::size_t>(iterations));
+    for (int k = 0; k < iterations; ++k) {
+        schedule[static_cast<std::size_t>(k)] = kLevels[k * 4 / iterations];
+    }
+    return schedule;
+}
+
 }  // namespace
 
-std::vector<std::string> solverNames() { return {"gap-tv", "admm-tv", "pnp-gap", "pnp-admm"}; }
+std::vector<std::string> solverNames() {
+    return {"gap-tv", "admm-tv", "pnp-gap", "pnp-admm", "pnp-ffdnet"};
+}
 
 Expected<std::unique_ptr<Solver>> makeSolver(const std::string& name, const SolverParams& params,
                                              std::unique_ptr<Denoiser> denoiser) {
@@ -37,6 +51,18 @@ Expected<std::unique_ptr<Solver>> makeSolver(const std::string& name, const Solv
     } else if (name == "pnp-admm") {
         solver = std::make_unique<AdmmSolver>(name, params,
                                               denoiser ? std::move(denoiser) : makeTv(params));
+    } else if (name == "pnp-ffdnet") {
+        // The paper's ADMM-FFDNet: a missing model is an Error here, the TV solvers unaffected.
+        if (!denoiser) {
+            auto cnn = CnnDenoiser::load();
+            if (!cnn) return fail(std::move(cnn).error());
+            denoiser = std::move(*cnn);
+        }
+        SolverParams scheduled = params;
+        if (scheduled.sigmaSchedule.empty()) {
+            scheduled.sigmaSchedule = ffdnetSchedule(params.iterations);
+        }
+        solver = std::make_unique<AdmmSolver>(name, scheduled, std::move(denoiser));
     } else {
         std::string names;
         for (const auto& n : solverNames()) names += (names.empty() ? "" : ", ") + n;

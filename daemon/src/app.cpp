@@ -3,7 +3,9 @@
 #include <spdlog/spdlog.h>
 
 #include "shot/acquisition.h"
+#include "pictures/picture_service.h"
 #include "shot/shot_pipeline.h"
+#include "sweep/sweep_manager.h"
 
 namespace cup::daemon {
 
@@ -17,6 +19,7 @@ App::App(DaemonConfig config) : config_(std::move(config)) {
     registerCalibrationMethods();
     registerShotMethods();
     registerJobMethods();
+    registerSweepMethods();
     if (!config_.sim.is_null()) registerSimMethods();
 }
 
@@ -46,9 +49,18 @@ Status App::start() {
     if (!lab) return fail(std::move(lab).error());
     lab_ = std::move(*lab);
     acquisition_ = std::make_unique<Acquisition>(*lab_, calibrations_, bus_);
+    pictures_ = std::make_unique<pictures::PictureService>(store_->dataDir() / "shots");
     pipeline_ = std::make_unique<ShotPipeline>(*lab_, *acquisition_, calibrations_, store_.get(),
                                                bus_, config_);
+    pipeline_->setPictures(pictures_.get());
     jobs_ = std::make_unique<JobRunner>(config_.queueJobs, config_.maxQueue);
+    sweeps_ = std::make_unique<sweep::SweepManager>(
+        sweep::SweepSettings{std::filesystem::path(config_.dataDir) / "sweeps", config_.dataDir,
+                             config_.maxSweepPoints, config_.maxIterations},
+        *jobs_, *pipeline_, *lab_, bus_);
+    std::vector<std::string> sweepWarnings;
+    CUP_TRY(sweeps_->open(sweepWarnings));
+    for (const auto& w : sweepWarnings) spdlog::warn("unreadable sweep record, not listed: {}", w);
     lab_->connectAll();
     if (lab_->camera() && lab_->camera()->state() == drivers::DeviceState::kReady) {
         if (auto configured = acquisition_->configureCameraForCup(); !configured) {
@@ -132,11 +144,16 @@ void App::stop() {
     heartbeatCv_.notify_all();
     if (heartbeat_.joinable()) heartbeat_.join();
     // The running job (a shot being saved) ends first, and its reply still goes out.
+    // A sweep would hold the job runner for all its points: its current shot is cancelled and
+    // it is left interrupted, to be resumed after the restart.
+    if (sweeps_) sweeps_->shutdown();
     if (jobs_) jobs_->shutdown();
     if (server_) server_->stop();
     server_.reset();
     jobs_.reset();
+    sweeps_.reset();
     pipeline_.reset();
+    pictures_.reset();  // after the pipeline that feeds it and the server that reads it
     acquisition_.reset();
     lab_.reset();
     store_.reset();

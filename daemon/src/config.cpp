@@ -132,7 +132,12 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
         const Json& l = doc["limits"];
         CUP_TRY(expectType(l, "limits", Json::value_t::object, "an object"));
         CUP_TRY(onlyKnownKeys(l, "limits", {"line_bytes", "event_queue", "max_iterations", "heartbeat_ms",
-                                             "socket_send_buffer_bytes"}));
+                                             "socket_send_buffer_bytes", "max_sweep_points"}));
+        if (l.contains("max_sweep_points")) {
+            CUP_TRY(expectType(l["max_sweep_points"], "limits.max_sweep_points",
+                               Json::value_t::number_unsigned, "a whole number ≥ 1"));
+            c.maxSweepPoints = std::max<std::size_t>(1, l["max_sweep_points"].get<std::size_t>());
+        }
         if (l.contains("socket_send_buffer_bytes")) {
             CUP_TRY(expectType(l["socket_send_buffer_bytes"], "limits.socket_send_buffer_bytes",
                                Json::value_t::number_unsigned, "a whole number of bytes (0: the kernel's)"));

@@ -10,7 +10,7 @@ namespace cup::drivers::aravis {
 
 namespace {
 
-constexpr guint64 kPopTimeoutUs = 20000;  // how long stop() may wait for the thread
+constexpr guint64 kPopTimeoutUs = 5000;  // how long stop() (each shot's disarm) may wait for the thread
 
 std::optional<CameraFrame> copyImage(ArvBuffer* buffer) {
     if (arv_buffer_get_status(buffer) != ARV_BUFFER_STATUS_SUCCESS) return std::nullopt;

@@ -21,7 +21,7 @@ class StreamPump {
 public:
     // Takes its own reference to `stream`; starts the thread at once.
     StreamPump(ArvStream* stream, CameraFrameQueue& queue, StreamStatsBoard& stats);
-    // Stops and joins (within one pop timeout, 20 ms), then retires its counters.
+    // Stops and joins (within one pop timeout, 5 ms), then retires its counters.
     ~StreamPump();
     StreamPump(const StreamPump&) = delete;
     StreamPump& operator=(const StreamPump&) = delete;

@@ -45,6 +45,9 @@ nlohmann::json SimLab::deviceConfig() const {
           {"registers", drivers::stageRegisterMapToJson(c.stageMap)},
           {"velocity_um_per_s", motion.velocityUmPerS},
           {"acceleration_um_per_s2", motion.accelerationUmPerS2},
+          // The carriage's travel as the driver's soft limits, so that a move or a sweep beyond
+          // it is refused up front, naming the limit, as on the lab's configured stage.
+          {"soft_limits_um", {motion.travelMinUm, motion.travelMaxUm}},
           {"timeout_ms", 2000}}},
         {"streak",
          {{"backend", "remoteex"},

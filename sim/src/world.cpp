@@ -153,7 +153,7 @@ Status World::setCommandedDelay(double delay) {
     return ok();
 }
 
-double World::trueDelay() const { return commandedDelay_ + config_.interferometer.delayZeroOffset; }
+double World::trueDelay() const { return commandedDelay_ - config_.interferometer.delayZeroOffset; }
 
 Status World::setIllumination(const Illumination& illumination) {
     if (illumination.kind == IlluminationKind::kPoint) {
@@ -201,7 +201,7 @@ ShotPlan planShot(const WorldConfig& config, const StreakSettings& streak,
     t.frameInterval = frameIntervalFor(streak.timeRange, g.frames);
     t.mcpMultiplier = mcpMultiplier;
     t.commandedDelay = commandedDelay;
-    t.trueDelay = commandedDelay + config.interferometer.delayZeroOffset;
+    t.trueDelay = commandedDelay - config.interferometer.delayZeroOffset;
     t.chirp = core::chirp(src.tau, src.tau0);
     t.beat = t.chirp * t.trueDelay;
     t.omega = t.beat / (src.l1 - src.l2);

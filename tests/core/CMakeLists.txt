@@ -6,10 +6,12 @@ cup_add_test_executable(core_tests unit
         mask_test.cpp
         operator_test.cpp
         tv_denoiser_test.cpp
+        cnn_denoiser_test.cpp
         solver_test.cpp
         metrics_test.cpp
         rotation_analysis_test.cpp
         calibration_test.cpp
         model_fit_test.cpp
         shot_analysis_test.cpp
+        sweep_fit_test.cpp
     LIBS cup::core)

@@ -7,8 +7,14 @@ cup_add_test_executable(daemon_tests unit
         storage_internals_test.cpp
         shot_store_test.cpp
         shot_fixtures.cpp
-    LIBS cup::daemon opencv_imgcodecs opencv_core)
-target_include_directories(daemon_tests PRIVATE ${CMAKE_SOURCE_DIR}/daemon/src/storage)
+        sweep_plan_test.cpp
+        sweep_record_test.cpp
+        sweep_state_test.cpp
+        pictures_test.cpp
+    LIBS cup::daemon opencv_imgproc opencv_imgcodecs opencv_core)
+target_include_directories(daemon_tests PRIVATE ${CMAKE_SOURCE_DIR}/daemon/src/storage
+                                                ${CMAKE_SOURCE_DIR}/daemon/src/sweep
+                                                ${CMAKE_SOURCE_DIR}/daemon/src/pictures)
 
 # h5py and numpy (Debian's, seen only by /usr/bin/python3) read back what the C++ side wrote.
 add_executable(shot_file_fixture shot_file_fixture.cpp shot_fixtures.cpp)

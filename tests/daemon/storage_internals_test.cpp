@@ -88,6 +88,7 @@ TEST(ShotId, FileNamesClassify) {
     EXPECT_EQ(recon.shotId, "20261213-120102-0007");
     EXPECT_EQ(recon.recon, 12u);
     EXPECT_EQ(classifyFileName("x.h5.tmp").kind, FileKind::kIncomplete);
+    EXPECT_EQ(classifyFileName("20261213-120102-0007.montage.png.tmp").kind, FileKind::kOther);
     EXPECT_EQ(classifyFileName("x.recon-0.h5").kind, FileKind::kBadName);
     EXPECT_EQ(classifyFileName("x.recon-.h5").kind, FileKind::kBadName);
     EXPECT_EQ(classifyFileName("x.recon-1a.h5").kind, FileKind::kBadName);

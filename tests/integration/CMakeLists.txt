@@ -10,7 +10,10 @@ cup_add_test_executable(integration_tests integration
         access_test.cpp
         devices_test.cpp
         shot_test.cpp
-    LIBS cup::client cup::core cup::drivers nlohmann_json::nlohmann_json)
+        sweep_test.cpp
+        pictures_test.cpp
+    LIBS cup::client cup::core cup::drivers nlohmann_json::nlohmann_json HDF5::HDF5
+         opencv_imgcodecs opencv_core)
 set(CMAKE_CROSSCOMPILING_EMULATOR "${_cupSavedEmulator}")
 unset(_cupSavedEmulator)
 add_dependencies(integration_tests cupd)

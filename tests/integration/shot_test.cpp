@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include <cup/core/lightspring.h>
@@ -209,6 +210,41 @@ TEST_F(Shot, CameraFaultFailsTheShotNamingTheDeviceAndTheNextShotWorks) {
     auto status = client_.call("system.status");
     ASSERT_TRUE(status);
     EXPECT_EQ((*status)["devices"]["camera"], "ready");
+}
+
+// Runs as root in CI, where chmod stops nothing: the shots folder is swapped for a plain file,
+// so that every write under it fails (ENOTDIR) whoever we are.
+TEST_F(Shot, UnwritableDataDirFailsTheSaveKeepsTheMeasurementAndTheDaemonStaysUp) {
+    namespace fs = std::filesystem;
+    const fs::path shots = fs::path(daemon_.dataDir()) / "shots";
+    const fs::path aside = fs::path(daemon_.dataDir()) / "shots-aside";
+    ASSERT_TRUE(fs::is_directory(shots));
+    fs::rename(shots, aside);
+    { std::ofstream blocker(shots); blocker << "not a folder"; }
+
+    auto shot = client_.call("shot.acquire", {{"delay_fs", 30}, {"iterations", 5}}, milliseconds(300000));
+    ASSERT_FALSE(shot);
+    EXPECT_EQ(shot.error().code, ErrorCode::kInternal) << shot.error().message;
+    EXPECT_NE(shot.error().message.find("could not be saved"), std::string::npos) << shot.error().message;
+    EXPECT_NE(shot.error().message.find(shots.string()), std::string::npos) << shot.error().message;
+    const auto& data = shot.error().data;
+    ASSERT_TRUE(data.count("summary") && data.count("shot_id")) << shot.error().describe();
+    const Json kept = Json::parse(std::get<std::string>(data.at("summary")));
+    const std::string shotId = std::get<std::string>(data.at("shot_id"));
+    EXPECT_TRUE(kept["file"].is_null());
+    EXPECT_TRUE(kept["analysis"]["omega_deg_per_ps"].is_number()) << kept.dump();
+    EXPECT_EQ(kept["shot_id"], shotId);
+
+    auto status = client_.call("system.status");
+    ASSERT_TRUE(status) << status.error().message;
+    fs::remove(shots);
+    fs::rename(aside, shots);
+    auto next = client_.call("shot.acquire", {{"iterations", 5}, {"analyze", false}}, milliseconds(300000));
+    ASSERT_TRUE(next) << next.error().message << "\n" << daemon_.output();
+    EXPECT_TRUE(fs::exists((*next)["file"].get<std::string>()));
+    auto missing = client_.call("shot.get", {{"shot_id", shotId}});
+    ASSERT_FALSE(missing);
+    EXPECT_EQ(missing.error().code, ErrorCode::kNotFound);
 }
 
 TEST_F(Shot, AClientThatLeavesMidShotLosesNothing) {

@@ -71,7 +71,7 @@ TEST_F(SimLabTest, StageDriverSetsTheWorldsCommandedDelay) {
     const Json truth = lab_->truth();
     // One controller count is 1 nm: 0.0067 fs.
     EXPECT_NEAR(truth["commanded_delay_fs"].get<double>(), 30.0, 0.01);
-    EXPECT_NEAR(truth["true_delay_fs"].get<double>(), 35.0, 0.01);
+    EXPECT_NEAR(truth["true_delay_fs"].get<double>(), 25.0, 0.01);
     EXPECT_NEAR(truth["stage_position_um"].get<double>(), 30.0 / drivers::kDelayFsPerStageUm,
                 0.002);
 

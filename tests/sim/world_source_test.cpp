@@ -55,8 +55,8 @@ TEST(World, PetalsTurnAtOmegaOfTheTrueDelay) {
     config.geometry = {kSize, kSize, kFrames, frameInterval, static_cast<double>(kSize)};
     config.interferometer.delayZeroOffset = fsToSeconds(20);
     World world = makeWorld(config);
-    ASSERT_TRUE(world.setCommandedDelay(fsToSeconds(10)));
-    EXPECT_DOUBLE_EQ(world.commandedDelay(), fsToSeconds(10));
+    ASSERT_TRUE(world.setCommandedDelay(fsToSeconds(50)));
+    EXPECT_DOUBLE_EQ(world.commandedDelay(), fsToSeconds(50));
     EXPECT_NEAR(world.trueDelay(), fsToSeconds(30), 1e-24);
     const Shot shot = renderShot(world);
 

@@ -4,6 +4,8 @@
 #include <cup/daemon/app.h>
 #include <cup/daemon/array_encoding.h>
 
+#include "../pictures/picture_png.h"
+#include "../pictures/picture_service.h"
 #include "../shot/acquisition.h"
 #include "../shot/shot_pipeline.h"
 
@@ -26,6 +28,28 @@ std::vector<proto::ParamSpec> reconstructionParams() {
             {"wait", s::boolean(), false, "reply when done (default true) or with {job_id} now"},
             {"timeout_s", s::number(0.1, 86400), false, "the shot's own deadline (default 120)"},
             {"save", s::boolean(), false, "write the result to disk (default true)"}};
+}
+
+// shot.data's pictures (angles, streak, montage as png); nullopt for the other items.
+std::optional<Expected<Json>> pictureData(ShotStore& store, pictures::PictureService* service,
+                                          const Params& p) {
+    const std::string item = p.at("item").get<std::string>();
+    const auto picture = pictures::parseItem(item);
+    const std::string format = p.value("format", std::string(item == "montage" ? "npy" : "png"));
+    // montage as npy is the plain array of every frame (storage's montage), as before.
+    if (!picture || (*picture == pictures::PictureItem::kMontage && format != "png")) return std::nullopt;
+    if (format != "png") return Error::invalidParams("format", "png for item " + item, format);
+    if (service == nullptr) return Error::internal("the picture service is not running");
+    const std::string shotId = p.at("shot_id").get<std::string>();
+    auto summary = store.summary(shotId);
+    if (!summary) return fail(std::move(summary).error());
+    auto png = service->get(shotId, *summary, *picture, [&store, shotId]() -> Expected<pictures::ShotPictureInput> {
+        auto record = store.load(shotId);
+        if (!record) return fail(std::move(record).error());
+        return pictures::pictureInputFromRecord(std::move(*record));
+    });
+    if (!png) return fail(std::move(png).error());
+    return encodedArray(pictures::pngShape(*png), "uint8", "png", *png);
 }
 
 }  // namespace
@@ -108,11 +132,15 @@ void App::registerShotMethods() {
     methods_.add({"shot.data", Role::kObserver,
                   "A stored shot's raw frame, mask, cube, one frame or a montage as npy or png",
                   {{"shot_id", s::string(), true, "the shot"},
-                   {"item", s::oneOf({"raw", "mask", "cube", "frame", "montage"}), true, "what"},
+                   {"item", s::oneOf({"raw", "mask", "cube", "frame", "montage", "angles", "streak"}), true,
+                    "what: arrays, or the operator's pictures (montage as png: every k-th frame in "
+                    "colour with its time; angles: angle vs time with fit and theory; streak: the "
+                    "dark-subtracted sensor frame)"},
                    {"index", s::integer(0, 100000), false, "the frame, for item frame"},
-                   {"format", s::oneOf({"npy", "png"}), false, "default npy"}},
+                   {"format", s::oneOf({"npy", "png"}), false, "default npy (png for angles and streak)"}},
                   s::object()},
                  [this](CallContext&, const Params& p) -> Expected<Json> {
+                     if (auto picture = pictureData(*store_, pictures_.get(), p)) return std::move(*picture);
                      auto record = store_->load(p.at("shot_id").get<std::string>());
                      if (!record) return fail(std::move(record).error());
                      const std::string item = p.at("item").get<std::string>();

@@ -12,6 +12,8 @@
 #include <cup/core/units.h>
 #include <cup/daemon/app.h>
 
+#include "../pictures/picture_service.h"
+
 namespace cup::daemon {
 
 namespace {
@@ -73,11 +75,7 @@ Expected<ShotParams> readShotParams(const proto::Params& p, int maxIterations) {
     s.timeoutS = p.value("timeout_s", s.timeoutS);
     auto& r = s.reconstruction;
     r.algorithm = p.value("algorithm", r.algorithm);
-    if (r.algorithm == "pnp-ffdnet") {
-        return Error::invalidParams("algorithm", "admm-tv or gap-tv", r.algorithm,
-                                    "pnp-ffdnet needs the trained FFDNet model, which this "
-                                    "build does not have yet; use admm-tv or gap-tv");
-    }
+    // pnp-ffdnet: the registry loads the model; a missing one fails the shot with its error.
     if (p.has("iterations")) r.iterations = p.at("iterations").get<int>();
     if (r.iterations > maxIterations) {
         return Error::limitExceeded("iterations", maxIterations, r.iterations,
@@ -390,11 +388,24 @@ Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) 
         auto path = store_->save(std::move(record));
         if (!path) {
             Error e = std::move(path).error();
-            e.message = "shot " + shot.shotId + " was measured but could not be saved: " + e.message;
+            e.message = "shot " + shot.shotId + " was measured but could not be saved: " + e.message +
+                        " (free space or make the data dir writable; the measurement is in this "
+                        "error's data.summary, as JSON text)";
             e.data["shot_id"] = shot.shotId;
+            // The instruments' time and the analysis are not lost with the file: the caller
+            // still gets every summary field, only "file" stays null. Text, because error data
+            // holds scalars only (core/error.h has no JSON).
+            summary["timings_ms"]["save"] = msSince(t);
+            summary["timings_ms"]["total"] = msSince(begun);
+            e.data["summary"] = summary.dump();
             return fail(std::move(e));
         }
         summary["file"] = path->string();
+        // The pictures are drawn on the picture thread, from what this shot no longer needs.
+        if (pictures_ != nullptr) {
+            pictures_->submit({shot.shotId, summary, std::move(shot.cube),
+                               std::move(shot.measurement), shot.timesPs, shot.anglesDeg});
+        }
     }
     summary["timings_ms"]["save"] = msSince(t);
     summary["timings_ms"]["total"] = msSince(begun);

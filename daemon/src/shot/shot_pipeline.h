@@ -24,6 +24,10 @@
 
 namespace cup::daemon {
 
+namespace pictures {
+class PictureService;
+}
+
 struct ReconstructionParams {
     std::string algorithm = "admm-tv";
     int iterations = 60;
@@ -54,6 +58,8 @@ public:
     Expected<Json> acquire(const ShotParams& params, JobContext& job);
     Expected<Json> reconstructStored(const std::string& shotId, const ShotParams& params,
                                      JobContext& job);
+    // Where saved shots' pictures are drawn (none: not drawn until shot.data asks).
+    void setPictures(pictures::PictureService* pictures) { pictures_ = pictures; }
 
 private:
     struct Outcome;
@@ -65,6 +71,7 @@ private:
     ShotStore* store_;
     EventBus& bus_;
     const DaemonConfig& config_;
+    pictures::PictureService* pictures_ = nullptr;
 };
 
 }  // namespace cup::daemon

@@ -11,7 +11,9 @@ namespace {
 constexpr std::size_t kMaxIdLength = 128;
 constexpr std::string_view kShotSuffix = ".h5";
 constexpr std::string_view kReconMarker = ".recon-";
-constexpr std::string_view kTmpSuffix = ".tmp";
+// Only a shot file left half-written counts as incomplete; a picture beside it (<id>.<item>.png)
+// that a crash interrupted is redrawn on demand, so its leftover is not a lost shot.
+constexpr std::string_view kTmpSuffix = ".h5.tmp";
 constexpr int kMaxSequence = 9999;
 constexpr std::size_t kStampLength = 15;  // YYYYMMDD-HHMMSS
 

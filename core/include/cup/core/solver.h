@@ -88,7 +88,10 @@ public:
 std::vector<std::string> solverNames();
 
 // Builds a solver by name. `pnp-gap` and `pnp-admm` use `denoiser` (TV with the params'
-// settings if null) with the σ schedule; the TV solvers ignore it.
+// settings if null) with the σ schedule; the TV solvers ignore it. `pnp-ffdnet` is PnP-ADMM
+// with the learned denoiser (cnn_denoiser.h; `denoiser` overrides the default model) and, when
+// the params give no σ schedule, PnP-SCI's 50/25/12/6 (of 255) in four equal stages; a missing
+// model is an Error naming the file.
 Expected<std::unique_ptr<Solver>> makeSolver(const std::string& name, const SolverParams& params,
                                              std::unique_ptr<Denoiser> denoiser = nullptr);
 

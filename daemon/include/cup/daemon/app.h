@@ -22,6 +22,12 @@ namespace cup::daemon {
 
 class Acquisition;
 class ShotPipeline;
+namespace sweep {
+class SweepManager;
+}
+namespace pictures {
+class PictureService;
+}
 
 inline constexpr const char* kVersion = "0.1.0";
 inline constexpr const char* kApiVersion = "1";
@@ -51,6 +57,7 @@ private:
     void registerShotMethods();
     void registerJobMethods();
     void registerSimMethods();
+    void registerSweepMethods();
 
     Json statusSnapshot() const;
     // Runs `work` as a job; with `wait` the reply comes when it ends, else {job_id} now.
@@ -68,8 +75,10 @@ private:
     CalibrationStore calibrations_;
     std::unique_ptr<ShotStore> store_;
     std::unique_ptr<Acquisition> acquisition_;
+    std::unique_ptr<pictures::PictureService> pictures_;  // before the pipeline that feeds it
     std::unique_ptr<ShotPipeline> pipeline_;
     std::unique_ptr<JobRunner> jobs_;
+    std::unique_ptr<sweep::SweepManager> sweeps_;
     std::unique_ptr<Server> server_;
     std::thread heartbeat_;
     std::mutex heartbeatMutex_;

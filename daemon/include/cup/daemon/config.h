@@ -28,6 +28,7 @@ struct DaemonConfig {
     std::size_t eventQueue = 1024;
     std::size_t socketSendBuffer = 256u * 1024u;  // limits.socket_send_buffer_bytes
     int maxIterations = 10000;
+    std::size_t maxSweepPoints = 1000;  // limits.max_sweep_points
     bool calibrateAtStart = true;  // sim.calibrate_at_start: the simulated lab only
     std::chrono::milliseconds heartbeatInterval{5000};  // limits.heartbeat_ms
     nlohmann::json sim;      // the simulated lab, when present (null otherwise)

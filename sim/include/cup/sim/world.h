@@ -50,7 +50,7 @@ struct ShotTruth {
     double frameInterval = 0;  // s
     double mcpMultiplier = 1;
     double commandedDelay = 0;  // s
-    double trueDelay = 0;       // s, commanded + delay_zero_offset
+    double trueDelay = 0;       // s, commanded − delay_zero_offset
     double chirp = 0;           // C, rad/s²
     double beat = 0;            // δω = C δt_true, rad/s
     double omega = 0;           // Ω = δω / (l1 − l2), rad/s, > 0 counter-clockwise (y up)
@@ -95,7 +95,7 @@ public:
     double frameInterval() const;
     double mcpMultiplier() const;
 
-    // The delay the stage commands (s); the light sees it plus delay_zero_offset.
+    // The delay the stage commands (s); the light sees it minus delay_zero_offset.
     Status setCommandedDelay(double delay);
     double commandedDelay() const { return commandedDelay_; }
     double trueDelay() const;

@@ -111,8 +111,9 @@ struct SourceConfig {
 };
 
 struct InterferometerConfig {
-    // The interferometer's own zero against the stage's configured one:
-    // true δt = commanded δt + this.
+    // Where the interferometer's true zero lies on the commanded scale (the stage's zero is off
+    // by this much): true δt = commanded δt − this, so a sweep finds Ω = 0 at commanded δt =
+    // this, which is what API.md's sweep fit calls time_zero_fs.
     double delayZeroOffset = 0;  // s
 };
 
