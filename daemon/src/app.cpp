@@ -56,7 +56,8 @@ Status App::start() {
     jobs_ = std::make_unique<JobRunner>(config_.queueJobs, config_.maxQueue);
     sweeps_ = std::make_unique<sweep::SweepManager>(
         sweep::SweepSettings{std::filesystem::path(config_.dataDir) / "sweeps", config_.dataDir,
-                             config_.maxSweepPoints, config_.maxIterations},
+                             config_.maxSweepPoints, config_.maxIterations,
+                             config_.diskReserveBytes},
         *jobs_, *pipeline_, *lab_, bus_);
     std::vector<std::string> sweepWarnings;
     CUP_TRY(sweeps_->open(sweepWarnings));

@@ -132,7 +132,13 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
         const Json& l = doc["limits"];
         CUP_TRY(expectType(l, "limits", Json::value_t::object, "an object"));
         CUP_TRY(onlyKnownKeys(l, "limits", {"line_bytes", "event_queue", "max_iterations", "heartbeat_ms",
-                                             "socket_send_buffer_bytes", "max_sweep_points"}));
+                                             "socket_send_buffer_bytes", "max_sweep_points",
+                                             "disk_reserve_bytes"}));
+        if (l.contains("disk_reserve_bytes")) {
+            CUP_TRY(expectType(l["disk_reserve_bytes"], "limits.disk_reserve_bytes",
+                               Json::value_t::number_unsigned, "a whole number of bytes ≥ 0"));
+            c.diskReserveBytes = l["disk_reserve_bytes"].get<std::uint64_t>();
+        }
         if (l.contains("max_sweep_points")) {
             CUP_TRY(expectType(l["max_sweep_points"], "limits.max_sweep_points",
                                Json::value_t::number_unsigned, "a whole number ≥ 1"));

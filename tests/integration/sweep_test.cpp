@@ -11,7 +11,6 @@
 #include <set>
 #include <thread>
 
-#include <sys/statvfs.h>
 
 #include <cup/core/lightspring.h>
 #include <cup/core/units.h>
@@ -371,6 +370,31 @@ protected:
     SweepLimitsTest() : SweepTest(Json{{"limits", {{"max_sweep_points", 5}}}}) {}
 };
 
+// The disk check, made certain to trip on any machine: a reserve larger than any disk leaves
+// no room, so even a one-point sweep is refused up front, before the stage moves.
+class SweepDiskTest : public SweepTest {
+protected:
+    SweepDiskTest() : SweepTest(Json{{"limits", {{"disk_reserve_bytes", 1000000000000000000ull}}}}) {}
+};
+
+TEST_F(SweepDiskTest, ASweepThatWouldEatTheDiskReserveIsRefusedBeforeAnythingMoves) {
+    auto before = client_.call("stage.get");
+    ASSERT_TRUE(before) << before.error().message;
+    auto full = client_.call("sweep.start", {{"delays_fs", {0}}});
+    ASSERT_FALSE(full);
+    EXPECT_EQ(full.error().code, ErrorCode::kLimitExceeded) << full.error().describe();
+    EXPECT_NE(full.error().message.find("limits.disk_reserve_bytes"), std::string::npos) << full.error().message;
+    EXPECT_NE(full.error().message.find(daemon_.dataDir()), std::string::npos) << full.error().message;
+    EXPECT_EQ(full.error().data.count("reserve_bytes"), 1u);
+    auto after = client_.call("stage.get");
+    ASSERT_TRUE(after);
+    // Within the read-back's noise (a few nm), far below any move a sweep would make.
+    EXPECT_NEAR((*after)["position_um"].get<double>(), (*before)["position_um"].get<double>(), 0.05);
+    auto list = client_.call("sweep.list");
+    ASSERT_TRUE(list);
+    EXPECT_TRUE(list->empty());
+}
+
 TEST_F(SweepLimitsTest, BadRequestsAreRefusedBeforeAnythingMoves) {
     auto before = client_.call("stage.get");
     ASSERT_TRUE(before);
@@ -403,20 +427,6 @@ TEST_F(SweepLimitsTest, BadRequestsAreRefusedBeforeAnythingMoves) {
     ASSERT_FALSE(aliased);
     EXPECT_NE(aliased.error().message.find("aliasing"), std::string::npos) << aliased.error().describe();
 
-    // More than the free disk can take, with each shot at least its raw frame (287 × 256 × 2
-    // bytes): refused up front with −32008.
-    struct statvfs fs {};
-    ASSERT_EQ(::statvfs(daemon_.dataDir().c_str(), &fs), 0);
-    const double free = static_cast<double>(fs.f_bavail) * static_cast<double>(fs.f_frsize);
-    const double shots = std::ceil(free / (287.0 * 256 * 2) / 5) + 1;
-    if (shots <= 1000) {
-        auto full = client_.call("sweep.start", {{"delays_fs", {0, 1, 2, 3, 4}}, {"shots_per_point", shots}});
-        ASSERT_FALSE(full);
-        EXPECT_EQ(full.error().code, ErrorCode::kLimitExceeded) << full.error().describe();
-        EXPECT_NE(full.error().message.find("free"), std::string::npos);
-    } else {
-        std::printf("disk check not exercised: %.0f GB free needs more than 1000 shots per point\n", free / 1e9);
-    }
     auto list = client_.call("sweep.list");
     ASSERT_TRUE(list);
     EXPECT_TRUE(list->empty());

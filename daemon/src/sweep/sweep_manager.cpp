@@ -168,16 +168,19 @@ Status SweepManager::checkDisk(const SweepRecord& record) const {
     const double shots = static_cast<double>(left) * record.plan.shotsPerPoint;
     const double per = static_cast<double>(estimatedShotBytes(record.shotParams.value("reconstruct", true)));
     const double needed = shots * per;
-    if (needed <= free) return ok();
+    const double reserve = static_cast<double>(settings_.diskReserveBytes);
+    if (needed + reserve <= free) return ok();
     auto gb = [](double b) { return cup::toString(ErrorValue{std::round(b / 1e7) / 100}) + " GB"; };
     Error e = Error::limitExceeded(
         "disk space", free, needed,
         "this sweep needs up to " + gb(needed) + " for " + cup::toString(ErrorValue{shots}) +
             " shots (" + cup::toString(ErrorValue{std::round(per / 1e4) / 100}) + " MB each at most) but " +
-            settings_.dataDir.string() + " has " + gb(free) +
-            " free; free some space or sweep fewer points or shots per point");
+            settings_.dataDir.string() + " has " + gb(free) + " free, of which " + gb(reserve) +
+            " stays free (limits.disk_reserve_bytes); free some space or sweep fewer points or "
+            "shots per point");
     e.data["free_bytes"] = free;
     e.data["needed_bytes"] = needed;
+    e.data["reserve_bytes"] = reserve;
     e.data["path"] = settings_.dataDir.string();
     return fail(std::move(e));
 }

@@ -12,6 +12,7 @@
 // Thread-safe: calls come from the io thread, runs from the job runner's.
 
 #include <atomic>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -43,6 +44,7 @@ struct SweepSettings {
     std::filesystem::path dataDir;  // where the shots go: its free space is what a sweep needs
     std::size_t maxPoints = 1000;
     int maxIterations = 10000;
+    std::uint64_t diskReserveBytes = 0;  // limits.disk_reserve_bytes: left free after the sweep
 };
 
 class SweepManager {

@@ -29,6 +29,9 @@ struct DaemonConfig {
     std::size_t socketSendBuffer = 256u * 1024u;  // limits.socket_send_buffer_bytes
     int maxIterations = 10000;
     std::size_t maxSweepPoints = 1000;  // limits.max_sweep_points
+    // limits.disk_reserve_bytes: what a sweep must leave free on the data dir's file system, so
+    // that a long sweep cannot fill the disk the system (and the daemon's own log) live on.
+    std::uint64_t diskReserveBytes = 512ull * 1024 * 1024;
     bool calibrateAtStart = true;  // sim.calibrate_at_start: the simulated lab only
     std::chrono::milliseconds heartbeatInterval{5000};  // limits.heartbeat_ms
     nlohmann::json sim;      // the simulated lab, when present (null otherwise)
