@@ -15,8 +15,8 @@ set(_pyEnv
     "PYTHONDONTWRITEBYTECODE=1"
     "OMP_WAIT_POLICY=PASSIVE")
 set(_netns /bin/sh "${CMAKE_SOURCE_DIR}/tests/support/netns_run.sh" 127.0.0.7)
-# A case skips (not passes) when no namespace can be made, or before the sweeps exist in cupd.
-set(_skipWhen "needs a network namespace of its own;cupd has no sweep methods")
+# A case skips (not passes) when no namespace can be made.
+set(_skipWhen "needs a network namespace of its own")
 
 function(cup_add_python_test name module label)
     cmake_parse_arguments(ARG "NETNS" "TIMEOUT" "" ${ARGN})
@@ -31,7 +31,9 @@ endfunction()
 
 cup_add_python_test(python.offline test_offline unit TIMEOUT 60)
 cup_add_python_test(python.daemon test_daemon integration NETNS TIMEOUT 300)
-cup_add_python_test(python.example_sweep test_example_sweep integration NETNS TIMEOUT 600)
+# Sweeps through the client and the example script: the daemon's side of sweeps runs under the
+# sanitizers in the C++ Sweep.* tests, so this one (3 min there) runs in Release only.
+cup_add_python_test(python.example_sweep test_example_sweep "integration;slow" NETNS TIMEOUT 600)
 # pip install into a fresh venv: nothing of cupd's build in it, so once is enough (`slow` keeps
 # it out of the sanitizer pass).
 cup_add_python_test(python.install test_install "unit;slow" TIMEOUT 300)

@@ -27,10 +27,6 @@ class Sweep(DaemonTestCase):
     def setUpClass(cls):
         super().setUpClass()
         cls.client = cupd_client.Client("127.0.0.1", cls.daemon.port, timeout=120)
-        if "sweep.start" not in cls.client.method_specs:
-            cls.client.close()
-            cls.daemon.stop()
-            raise unittest.SkipTest("cupd has no sweep methods yet (sweep.start is not in rpc.discover)")
         cls.dir = tempfile.mkdtemp(prefix="cupd-pysweep-")
 
     @classmethod
