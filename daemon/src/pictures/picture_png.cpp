@@ -1,24 +1,9 @@
 #include "picture_png.h"
 
 #include <algorithm>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 
 namespace cup::daemon::pictures {
-
-Expected<std::vector<std::uint8_t>> encodePng(const cv::Mat& image) {
-    if (image.empty()) return Error::internal("cannot encode an empty picture as PNG");
-    std::vector<std::uint8_t> out;
-    try {
-        // Level 1 as shot.data's other PNGs: a few per cent larger, several times faster.
-        if (!cv::imencode(".png", image, out, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
-            return Error::internal("PNG encoding of a picture failed");
-        }
-    } catch (const cv::Exception& e) {
-        return Error::internal(std::string("PNG encoding of a picture failed: ") + e.what());
-    }
-    return out;
-}
 
 std::vector<std::size_t> pngShape(const std::vector<std::uint8_t>& png) {
     // 8-byte signature, then the IHDR chunk: length (4), "IHDR", width (4), height (4), bit

@@ -1,6 +1,6 @@
 #pragma once
-// The pictures' PNG encoding (8-bit BGR or grey, fast deflate: they are for looking at) and the
-// drawn plot that tests inspect beside its bytes. Pure functions; thread-safe.
+// The pictures' PNG encoding (storage's one encoder), a PNG's shape for shot.data, and the drawn
+// plot that tests inspect beside its bytes. Pure functions; thread-safe.
 
 #include <cup/core/expected.h>
 
@@ -9,11 +9,12 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "../storage/png_encoder.h"
 #include "plot_canvas.h"
 
 namespace cup::daemon::pictures {
 
-Expected<std::vector<std::uint8_t>> encodePng(const cv::Mat& image);
+using storage::encodePng;
 
 // {height, width, channels} from a PNG's header (IHDR); empty if the bytes are no PNG.
 std::vector<std::size_t> pngShape(const std::vector<std::uint8_t>& png);

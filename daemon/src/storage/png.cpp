@@ -7,18 +7,14 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "png_encoder.h"
+
 namespace cup::daemon {
-namespace {
 
-Error emptyImage(const char* what) {
-    return Error::invalidParams(what, "a non-empty 2-D image", std::string("0 pixels"),
-                                std::string("cannot encode an empty ") + what + " as PNG");
-}
-
-Expected<std::vector<std::uint8_t>> encodePng(const cv::Mat& image) {
+Expected<std::vector<std::uint8_t>> storage::encodePng(const cv::Mat& image) {
+    if (image.empty()) return Error::internal("cannot encode an empty image as PNG");
     std::vector<std::uint8_t> out;
     try {
-        // Level 1: these images are for looking at; speed matters more than the last 10 %.
         if (!cv::imencode(".png", image, out, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
             return Error::internal("PNG encoding failed");
         }
@@ -26,6 +22,15 @@ Expected<std::vector<std::uint8_t>> encodePng(const cv::Mat& image) {
         return Error::internal(std::string("PNG encoding failed: ") + e.what());
     }
     return out;
+}
+
+namespace {
+
+using storage::encodePng;
+
+Error emptyImage(const char* what) {
+    return Error::invalidParams(what, "a non-empty 2-D image", std::string("0 pixels"),
+                                std::string("cannot encode an empty ") + what + " as PNG");
 }
 
 int toInt(std::size_t n) { return static_cast<int>(n); }
