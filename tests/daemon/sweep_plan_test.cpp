@@ -2,6 +2,8 @@
 // policy, and every refusal naming its field, before anything moves.
 #include <gtest/gtest.h>
 
+#include <cup/core/lightspring.h>
+
 #include <cmath>
 #include <numbers>
 
@@ -133,6 +135,13 @@ TEST(SweepPlan, AliasingLimitIsHalfTheSymmetryAnglePerFrame) {
         const double fs = units::secondsToFs(limitS);
         EXPECT_TRUE(planSweep({{"delays_fs", {-0.999 * fs, 0.999 * fs}}}, lim)) << l;
         EXPECT_FALSE(planSweep({{"delays_fs", {1.001 * fs}}}, lim)) << l;
+        // The same criterion as core's theory, which says "aliased" per delay.
+        auto aliasedAt = [&](double delayS) {
+            auto t = core::rotationTheory(s, delayS, dt);
+            return t && !t->warnings.empty() && t->warnings.front().starts_with("aliased");
+        };
+        EXPECT_FALSE(aliasedAt(0.999 * limitS)) << l;
+        EXPECT_TRUE(aliasedAt(1.001 * limitS)) << l;
     }
     // A shorter frame interval moves the limit out in proportion.
     SweepLimits fast = limits();
