@@ -22,4 +22,9 @@ target_link_libraries(cup-bench PRIVATE cup::bench_support cup::sim cup::core CL
 if(CUP_BUILD_BENCH)
     add_executable(cup-kernels-bench src/kernels_bench.cpp src/tv_bench.cpp)
     target_link_libraries(cup-kernels-bench PRIVATE cup::core benchmark::benchmark cup::warnings)
+    # The store's save and load against a plain write + fsync of the same bytes (the figure
+    # ShotStore's tests used to assert with a timer).
+    add_executable(cup-store-bench src/store_bench.cpp ${CMAKE_SOURCE_DIR}/tests/daemon/shot_fixtures.cpp)
+    target_include_directories(cup-store-bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/daemon)
+    target_link_libraries(cup-store-bench PRIVATE cup::daemon benchmark::benchmark cup::warnings)
 endif()

@@ -70,24 +70,10 @@ Status App::start() {
         }
     }
 
-    ServerOptions options;
-    options.tcpHost = config_.listenHost;
-    options.tcpPort = config_.listenPort;
-    options.unixPath = config_.unixSocket;
-    options.lineLimit = config_.lineLimitBytes;
-    options.eventQueue = config_.eventQueue;
-    options.socketSendBuffer = config_.socketSendBuffer;
-    options.trusted = std::move(*trusted);
-    server_ = std::make_unique<Server>(std::move(options), methods_, lock_, bus_);
-    CUP_TRY(server_->start());
-    spdlog::info("cupd {} listening on {}:{}{} ({} shots in {})", kVersion, config_.listenHost,
-                 server_->tcpPort(),
-                 config_.unixSocket.empty() ? "" : " and " + config_.unixSocket, report.shots,
-                 config_.dataDir);
-
     if (lab_->simulated() && config_.calibrateAtStart) {
         // In the simulated lab the daemon controls the illumination, so it can calibrate as a
         // lab does at the start of a day; a shot right after start then uses the measured mask.
+        // Queued before the socket opens, so that no client can find the daemon idle before it.
         auto submitted = jobs_->submit({"calibrate.startup", Json::object(),
                                         [this](JobContext& job) -> Expected<Json> {
                                             Json all;
@@ -109,6 +95,21 @@ Status App::start() {
                                         /*othersWait=*/true});
         if (!submitted) spdlog::warn("start-up calibration not run: {}", submitted.error().message);
     }
+    ServerOptions options;
+    options.tcpHost = config_.listenHost;
+    options.tcpPort = config_.listenPort;
+    options.unixPath = config_.unixSocket;
+    options.lineLimit = config_.lineLimitBytes;
+    options.eventQueue = config_.eventQueue;
+    options.socketSendBuffer = config_.socketSendBuffer;
+    options.trusted = std::move(*trusted);
+    server_ = std::make_unique<Server>(std::move(options), methods_, lock_, bus_);
+    CUP_TRY(server_->start());
+    spdlog::info("cupd {} listening on {}:{}{} ({} shots in {})", kVersion, config_.listenHost,
+                 server_->tcpPort(),
+                 config_.unixSocket.empty() ? "" : " and " + config_.unixSocket, report.shots,
+                 config_.dataDir);
+
     heartbeat_ = std::thread([this] { heartbeat(); });
     return ok();
 }

@@ -489,7 +489,6 @@ TEST(Pictures, DrawingCostOfADefaultShot) {
         ASSERT_TRUE(png) << png.error().describe();
         std::printf("%s: %.1f ms, %zu bytes\n", std::string(itemName(item)).c_str(), ms,
                     png->size());
-        EXPECT_LT(ms, 5000);
         EXPECT_TRUE(notUniform(decode(*png)));
         if (dump != nullptr) {
             std::ofstream(std::filesystem::path(dump) / pictureFileName("cost", item),

@@ -544,42 +544,23 @@ TEST(ShotStore, ConcurrentSavesOfDifferentShotsAreSafe) {
 
 // The default geometry: 32×256×256 float cube, 287×256 raw frame, synced to disk. Prints the
 // times (the brief's target: a save well under 100 ms).
-TEST(ShotStore, SaveAndLoadOfTheDefaultCubeAreFast) {
+// How fast: bench/src/store_bench.cpp (cup-store-bench), against a plain write + fsync of the
+// same bytes. Here: what the default shot becomes on disk.
+TEST(ShotStore, TheDefaultShotRoundTripsSyncedAndCompressesItsArrays) {
     TempDir dir;
     auto store = openStore(dir.path(), /*sync=*/true);
     const ShotRecord record = test::realisticShot();
-    std::vector<double> saves;
-    std::vector<double> loads;
-    std::uintmax_t bytes = 0;
-    for (int i = 0; i < 7; ++i) {
-        ShotRecord copy = record;  // the caller's copy is not the store's time
-        const auto t0 = std::chrono::steady_clock::now();
-        auto saved = store->save(std::move(copy));
-        const auto t1 = std::chrono::steady_clock::now();
-        ASSERT_TRUE(saved) << saved.error().message;
-        auto loaded = store->load(saved->stem().string());
-        const auto t2 = std::chrono::steady_clock::now();
-        ASSERT_TRUE(loaded);
-        ASSERT_EQ(std::memcmp(loaded->cube->data(), record.cube->data(), record.cube->size() * 4),
-                  0);
-        saves.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-        loads.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
-        bytes = fs::file_size(*saved);
-    }
-    std::sort(saves.begin(), saves.end());
-    std::sort(loads.begin(), loads.end());
-    const std::size_t mid = saves.size() / 2;
-    std::printf(
-        "32x256x256 shot, synced: save median %.1f ms (min %.1f), load median %.1f ms "
-        "(min %.1f), file %.2f MB for %.2f MB of arrays\n",
-        saves[mid], saves[0], loads[mid], loads[0], static_cast<double>(bytes) / 1e6,
-        (32.0 * 256 * 256 * 4 + 287.0 * 256 * 2 * 2 + 256.0 * 256 * 5) / 1e6);
-    RecordProperty("save_ms_median", std::to_string(saves[mid]));
-    RecordProperty("load_ms_median", std::to_string(loads[mid]));
-#ifdef NDEBUG
-    // Loose enough for a machine shared with parallel builds; the figure above is the measure.
-    EXPECT_LT(saves[0], 400.0);
-#endif
+    ShotRecord copy = record;
+    auto saved = store->save(std::move(copy));
+    ASSERT_TRUE(saved) << saved.error().message;
+    auto loaded = store->load(saved->stem().string());
+    ASSERT_TRUE(loaded);
+    ASSERT_EQ(std::memcmp(loaded->cube->data(), record.cube->data(), record.cube->size() * 4), 0);
+    const double arrays = 32.0 * 256 * 256 * 4 + 287.0 * 256 * 2 * 2 + 256.0 * 256 * 5;
+    const auto bytes = static_cast<double>(fs::file_size(*saved));
+    std::printf("32x256x256 shot: file %.2f MB for %.2f MB of arrays\n", bytes / 1e6, arrays / 1e6);
+    // The reconstruction's noise bits do not compress much; the raw frame and masks do.
+    EXPECT_LT(bytes, arrays);
 }
 
 }  // namespace

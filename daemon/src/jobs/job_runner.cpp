@@ -115,8 +115,11 @@ Expected<Json> JobRunner::cancel(const std::string& id) {
 
 std::optional<Json> JobRunner::current() const {
     std::lock_guard lock(mutex_);
-    if (!running_) return std::nullopt;
-    return describe(*running_);
+    // A queued job holds the instruments as much as a running one: between submit() and the
+    // worker picking it up, callers must not take the daemon for idle.
+    if (running_) return describe(*running_);
+    if (!pending_.empty()) return describe(*pending_.front());
+    return std::nullopt;
 }
 
 std::size_t JobRunner::queueDepth() const {

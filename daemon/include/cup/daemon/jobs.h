@@ -59,7 +59,7 @@ public:
 
     Expected<Json> get(const std::string& id) const;   // not_found for unknown ids
     Expected<Json> cancel(const std::string& id);      // the job after the request
-    std::optional<Json> current() const;               // the running job, if any
+    std::optional<Json> current() const;               // the running job, else the next queued
     std::size_t queueDepth() const;
 
     // Refuses new jobs, cancels the queued ones and waits until the running one has ended

@@ -1,0 +1,88 @@
+// The job runner's view of "busy": what system.status, source.configure and the test fixtures'
+// waitIdle() rely on.
+#include <cup/daemon/jobs.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <future>
+
+namespace cup::daemon {
+namespace {
+
+using std::chrono::seconds;
+
+// A job that runs until the test lets it end, so that what the test sees cannot depend on how
+// fast the worker thread is.
+struct GatedJob {
+    std::promise<void> release;
+    std::shared_future<void> gate = release.get_future().share();
+
+    JobRequest request(std::string kind, JobDone done = {}) {
+        return {std::move(kind), Json::object(),
+                [gate = gate](JobContext&) -> Expected<Json> {
+                    gate.wait();
+                    return Json{{"ran", true}};
+                },
+                std::move(done)};
+    }
+};
+
+TEST(JobRunner, AJobIsCurrentFromTheMomentSubmitReturnsNotOnlyOnceItRuns) {
+    // The CI failure this guards: a client saw "no job" between submit() and the worker
+    // picking the job up, took the daemon for idle, and was then refused with −32003.
+    for (int round = 0; round < 200; ++round) {
+        JobRunner runner(/*queue=*/false, 4);
+        GatedJob job;
+        auto id = runner.submit(job.request("calibrate.startup"));
+        ASSERT_TRUE(id) << id.error().message;
+        auto current = runner.current();
+        ASSERT_TRUE(current.has_value()) << "round " << round;
+        EXPECT_EQ((*current)["job_id"], *id);
+        job.release.set_value();
+    }
+}
+
+TEST(JobRunner, AQueuedJobIsNotCurrentWhileAnotherRuns) {
+    JobRunner runner(/*queue=*/true, 4);
+    GatedJob first, second;
+    std::promise<void> firstStarted;
+    auto a = runner.submit({"shot",
+                            Json::object(),
+                            [&firstStarted, gate = first.gate](JobContext&) -> Expected<Json> {
+                                firstStarted.set_value();
+                                gate.wait();
+                                return Json::object();
+                            },
+                            {}});
+    ASSERT_TRUE(a);
+    ASSERT_EQ(firstStarted.get_future().wait_for(seconds(30)), std::future_status::ready);
+    auto b = runner.submit(second.request("shot"));
+    ASSERT_TRUE(b);
+    EXPECT_EQ((*runner.current())["job_id"], *a);
+    EXPECT_EQ((*runner.current())["state"], "running");
+    EXPECT_EQ(runner.queueDepth(), 1u);
+    first.release.set_value();
+    second.release.set_value();
+}
+
+TEST(JobRunner, TheRunnerIsIdleWhenTheDoneCallbackRuns) {
+    // `done` sends the reply: a client that submits its next job on the answer must find the
+    // instruments free.
+    JobRunner runner(/*queue=*/false, 4);
+    GatedJob job;
+    std::promise<bool> idleInDone;
+    auto id = runner.submit(job.request("shot", [&](const Expected<Json>& outcome) {
+        idleInDone.set_value(static_cast<bool>(outcome) && !runner.current().has_value());
+    }));
+    ASSERT_TRUE(id);
+    job.release.set_value();
+    auto done = idleInDone.get_future();
+    ASSERT_EQ(done.wait_for(seconds(30)), std::future_status::ready);
+    EXPECT_TRUE(done.get());
+    auto finished = runner.get(*id);
+    ASSERT_TRUE(finished);
+    EXPECT_EQ((*finished)["state"], "done");
+}
+
+}  // namespace
+}  // namespace cup::daemon
