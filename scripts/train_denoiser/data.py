@@ -111,7 +111,7 @@ class PatchSource:
         self.rng = np.random.default_rng(seed)
         self.natural = NaturalPatches()
 
-    def batch(self, n, size, sigma_max):
+    def batch(self, n, size, sigma_max, low_share=0.0, low_max=0.0):
         out = np.empty((n, 1, size, size), np.float32)
         for i in range(n):
             u = self.rng.random()
@@ -123,6 +123,9 @@ class PatchSource:
             else:
                 p = streak_scene(self.rng, size)
             out[i, 0] = p
-        sigma = self.rng.uniform(0, sigma_max, (n, 1, 1, 1)).astype(np.float32)
+        # A share of the patches gets a low σ: PnP's last stages denoise at 6-12/255, and with σ
+        # uniform over the whole range the net learns to leave such faint noise in.
+        top = np.where(self.rng.random((n, 1, 1, 1)) < low_share, low_max, sigma_max)
+        sigma = (self.rng.random((n, 1, 1, 1)) * top).astype(np.float32)
         noisy = out + sigma * self.rng.standard_normal(out.shape).astype(np.float32)
         return noisy, np.broadcast_to(sigma, out.shape).copy(), out

@@ -272,10 +272,8 @@ double reconstructPsnr(const std::string& algorithm, const SciScene& scene) {
     return *meanFramePsnr(scene.truth, x, 1.0);
 }
 
-// Disabled: the committed model (848 iterations, a 33-minute run on a loaded machine) does
-// not beat TV yet: gap-tv 22.63 dB, admm-tv 22.61, pnp-ffdnet 19.40 here (a numpy PnP with
-// the same model gave 19.45). Enable it with a better-trained model.
-TEST(PnpFfdnet, DISABLED_BeatsTvOnASmallSciScene) {
+// The scene is the camera image, held out of training; the masks are not the benchmark's.
+TEST(PnpFfdnet, BeatsTvOnASmallSciScene) {
     const SciScene scene = movingCameraScene();
     const double gapTv = reconstructPsnr("gap-tv", scene);
     const double admmTv = reconstructPsnr("admm-tv", scene);
