@@ -9,6 +9,7 @@
 
 #include <cstring>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -20,12 +21,35 @@ namespace fs = std::filesystem;
 using cup::daemon::ShotRecord;
 using cup::daemon::ShotStore;
 
-fs::path freshDir(const std::string& name) {
-    const fs::path dir =
-        fs::temp_directory_path() / ("cup-store-bench-" + std::to_string(::getpid()) + "-" + name);
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir;
+// A folder of its own per benchmark, removed however the benchmark ends.
+class ScratchDir {
+public:
+    explicit ScratchDir(const std::string& name)
+        : path_(fs::temp_directory_path() /
+                ("cup-store-bench-" + std::to_string(::getpid()) + "-" + name)) {
+        fs::remove_all(path_);
+        fs::create_directories(path_);
+    }
+    ~ScratchDir() {
+        std::error_code ignored;
+        fs::remove_all(path_, ignored);
+    }
+    ScratchDir(const ScratchDir&) = delete;
+    ScratchDir& operator=(const ScratchDir&) = delete;
+    const fs::path& path() const { return path_; }
+
+private:
+    fs::path path_;
+};
+
+// The store as shot.acquire uses it (synced), or null with the benchmark marked skipped.
+std::unique_ptr<ShotStore> openSyncedStore(const ScratchDir& dir, benchmark::State& state) {
+    auto store = ShotStore::open(dir.path(), cup::daemon::StoreOptions{/*sync=*/true});
+    if (!store) {
+        state.SkipWithError(store.error().message.c_str());
+        return nullptr;
+    }
+    return std::move(*store);
 }
 
 std::vector<char> arrayBytes(const ShotRecord& record) {
@@ -39,59 +63,60 @@ std::vector<char> arrayBytes(const ShotRecord& record) {
 
 void BM_PlainWriteAndFsync(benchmark::State& state) {
     const auto bytes = arrayBytes(cup::test::realisticShot());
-    const fs::path file = freshDir("plain") / "arrays.bin";
+    const ScratchDir dir("plain");
+    const fs::path file = dir.path() / "arrays.bin";
     for (auto _ : state) {
         const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (fd < 0 ||
-            ::write(fd, bytes.data(), bytes.size()) != static_cast<ssize_t>(bytes.size()) ||
-            ::fsync(fd) != 0) {
-            state.SkipWithError("plain write failed");
-        }
+        const bool written =
+            fd >= 0 &&
+            ::write(fd, bytes.data(), bytes.size()) == static_cast<ssize_t>(bytes.size()) &&
+            ::fsync(fd) == 0;
         if (fd >= 0) ::close(fd);
+        if (!written) {
+            state.SkipWithError("plain write failed");
+            break;
+        }
     }
     state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * bytes.size()));
-    fs::remove_all(file.parent_path());
 }
 BENCHMARK(BM_PlainWriteAndFsync)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_StoreSaveSynced(benchmark::State& state) {
-    const fs::path dir = freshDir("save");
-    auto store = ShotStore::open(dir, cup::daemon::StoreOptions{/*sync=*/true});
-    if (!store) {
-        state.SkipWithError(store.error().message.c_str());
-        return;
-    }
+    const ScratchDir dir("save");
+    auto store = openSyncedStore(dir, state);
+    if (!store) return;
     const ShotRecord record = cup::test::realisticShot();
     for (auto _ : state) {
         state.PauseTiming();
         ShotRecord copy = record;
         state.ResumeTiming();
-        auto saved = (*store)->save(std::move(copy));
-        if (!saved) state.SkipWithError(saved.error().message.c_str());
+        auto saved = store->save(std::move(copy));
+        if (!saved) {
+            state.SkipWithError(saved.error().message.c_str());
+            break;
+        }
     }
-    fs::remove_all(dir);
 }
 BENCHMARK(BM_StoreSaveSynced)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_StoreLoad(benchmark::State& state) {
-    const fs::path dir = freshDir("load");
-    auto store = ShotStore::open(dir, cup::daemon::StoreOptions{/*sync=*/true});
-    if (!store) {
-        state.SkipWithError(store.error().message.c_str());
-        return;
-    }
-    auto saved = (*store)->save(cup::test::realisticShot());
+    const ScratchDir dir("load");
+    auto store = openSyncedStore(dir, state);
+    if (!store) return;
+    auto saved = store->save(cup::test::realisticShot());
     if (!saved) {
         state.SkipWithError(saved.error().message.c_str());
         return;
     }
     const std::string id = saved->stem().string();
     for (auto _ : state) {
-        auto loaded = (*store)->load(id);
-        if (!loaded) state.SkipWithError(loaded.error().message.c_str());
+        auto loaded = store->load(id);
+        if (!loaded) {
+            state.SkipWithError(loaded.error().message.c_str());
+            break;
+        }
         benchmark::DoNotOptimize(loaded);
     }
-    fs::remove_all(dir);
 }
 BENCHMARK(BM_StoreLoad)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <future>
+#include <memory>
 
 namespace cup::daemon {
 namespace {
@@ -12,14 +13,29 @@ namespace {
 using std::chrono::seconds;
 
 // A job that runs until the test lets it end, so that what the test sees cannot depend on how
-// fast the worker thread is.
+// fast the worker thread is. Declared after the runner, it opens its gate when it goes out of
+// scope, so a failed assertion ends the test instead of leaving the runner's join waiting.
 struct GatedJob {
+    GatedJob() = default;
+    GatedJob(const GatedJob&) = delete;
+    GatedJob& operator=(const GatedJob&) = delete;
+    ~GatedJob() { open(); }
+
+    void open() {
+        if (!opened) release.set_value();
+        opened = true;
+    }
+
+    bool opened = false;
     std::promise<void> release;
     std::shared_future<void> gate = release.get_future().share();
+    std::shared_ptr<std::promise<void>> started = std::make_shared<std::promise<void>>();
+    std::future<void> startedSignal = started->get_future();
 
     JobRequest request(std::string kind, JobDone done = {}) {
         return {std::move(kind), Json::object(),
-                [gate = gate](JobContext&) -> Expected<Json> {
+                [gate = gate, started = started](JobContext&) -> Expected<Json> {
+                    started->set_value();
                     gate.wait();
                     return Json{{"ran", true}};
                 },
@@ -38,31 +54,23 @@ TEST(JobRunner, AJobIsCurrentFromTheMomentSubmitReturnsNotOnlyOnceItRuns) {
         auto current = runner.current();
         ASSERT_TRUE(current.has_value()) << "round " << round;
         EXPECT_EQ((*current)["job_id"], *id);
-        job.release.set_value();
+        job.open();
     }
 }
 
 TEST(JobRunner, AQueuedJobIsNotCurrentWhileAnotherRuns) {
     JobRunner runner(/*queue=*/true, 4);
     GatedJob first, second;
-    std::promise<void> firstStarted;
-    auto a = runner.submit({"shot",
-                            Json::object(),
-                            [&firstStarted, gate = first.gate](JobContext&) -> Expected<Json> {
-                                firstStarted.set_value();
-                                gate.wait();
-                                return Json::object();
-                            },
-                            {}});
+    auto a = runner.submit(first.request("shot"));
     ASSERT_TRUE(a);
-    ASSERT_EQ(firstStarted.get_future().wait_for(seconds(30)), std::future_status::ready);
+    ASSERT_EQ(first.startedSignal.wait_for(seconds(30)), std::future_status::ready);
     auto b = runner.submit(second.request("shot"));
     ASSERT_TRUE(b);
     EXPECT_EQ((*runner.current())["job_id"], *a);
     EXPECT_EQ((*runner.current())["state"], "running");
     EXPECT_EQ(runner.queueDepth(), 1u);
-    first.release.set_value();
-    second.release.set_value();
+    first.open();
+    second.open();
 }
 
 TEST(JobRunner, TheRunnerIsIdleWhenTheDoneCallbackRuns) {
@@ -75,7 +83,7 @@ TEST(JobRunner, TheRunnerIsIdleWhenTheDoneCallbackRuns) {
         idleInDone.set_value(static_cast<bool>(outcome) && !runner.current().has_value());
     }));
     ASSERT_TRUE(id);
-    job.release.set_value();
+    job.open();
     auto done = idleInDone.get_future();
     ASSERT_EQ(done.wait_for(seconds(30)), std::future_status::ready);
     EXPECT_TRUE(done.get());

@@ -11,7 +11,6 @@
 #include <set>
 #include <thread>
 
-
 #include <cup/core/lightspring.h>
 #include <cup/core/units.h>
 
