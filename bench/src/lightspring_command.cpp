@@ -55,6 +55,7 @@ int runLightSpring(const LightSpringOptions& o) {
         {"true_omega_deg_per_ps", r.trueOmegaDegPerPs},
         {"algorithm", o.algorithm},
         {"iterations", o.iterations},
+        {"sigma_scale", o.sigmaScale},
         {"mask", o.calibratedMask ? "calibrated" : "nominal"},
         {"ideal", o.ideal},
         {"seed", o.seed},
@@ -121,6 +122,9 @@ void addLightSpringCommand(CLI::App& app, int* exitCode) {
         ->capture_default_str();
     cmd->add_option("--iterations", o->iterations, "solver iterations")->capture_default_str();
     cmd->add_option("--tv-weight", o->tvWeight, "TV weight (data normalised)")
+        ->capture_default_str();
+    cmd->add_option("--sigma-scale", o->sigmaScale,
+                    "pnp-ffdnet: multiplies the σ schedule 50/25/12/6 (of 255)")
         ->capture_default_str();
     cmd->add_option("--fit-threads", o->fitThreads, "threads of the model fit")
         ->capture_default_str();

@@ -193,6 +193,7 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     core::SolverParams params;
     CUP_TRY(params.set("iterations", o.iterations));
     CUP_TRY(params.set("tv_weight", o.tvWeight));
+    CUP_TRY(params.set("sigma_scale", o.sigmaScale));
     params.init = core::InitialEstimate::kNormalizedAdjoint;
     auto solver = core::makeSolver(o.algorithm, params);
     if (!solver) return fail(std::move(solver).error());

@@ -8,6 +8,7 @@
 
 #include <cup/core/expected.h>
 #include <cup/core/model_fit.h>
+#include <cup/core/solver.h>
 #include <cup/sim/world.h>
 
 namespace cup::bench {
@@ -29,6 +30,7 @@ struct LightSpringOptions {
     std::string algorithm = "gap-tv";
     int iterations = 60;
     double tvWeight = 0.05;
+    double sigmaScale = core::kLightSpringSigmaScale;  // pnp-ffdnet's schedule scale
     int calibrationFrames = 8;
     int fitThreads = 2;
     bool json = false;

@@ -52,6 +52,7 @@ Status SolverParams::set(const std::string& name, double value) {
     if (name == "accelerate") return setBool(name, value, accelerate);
     if (name == "nonnegative") return setBool(name, value, nonnegative);
     if (name == "normalize") return setBool(name, value, normalize);
+    if (name == "sigma_scale") return setPositive(name, value, 100.0, sigmaScale);
     if (name == "normalized_init") {
         bool normalized = init == InitialEstimate::kNormalizedAdjoint;
         CUP_TRY(setBool(name, value, normalized));
@@ -61,7 +62,7 @@ Status SolverParams::set(const std::string& name, double value) {
     return Error::invalidParams(
         "name",
         "one of iterations, rho, lambda, tv_weight, tv_iterations, tv3d, accelerate, "
-        "nonnegative, normalize, normalized_init",
+        "nonnegative, normalize, normalized_init, sigma_scale",
         name, "unknown solver parameter '" + name + "'");
 }
 
@@ -83,6 +84,7 @@ Status SolverParams::validate() const {
     CUP_TRY(copy.set("lambda", lambda));
     CUP_TRY(copy.set("tv_weight", tvWeight));
     CUP_TRY(copy.set("tv_iterations", tvIterations));
+    CUP_TRY(copy.set("sigma_scale", sigmaScale));
     CUP_TRY(copy.setSigmaSchedule(sigmaSchedule));
     return ok();
 }

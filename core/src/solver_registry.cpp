@@ -18,12 +18,12 @@ std::unique_ptr<Denoiser> makeTv(const SolverParams& params) {
 }
 
 // PnP-SCI's FFDNet schedule (σ = 50, 25, 12, 6 on the 0–255 scale, a quarter of the
-// iterations each), in the [0, 1] units the model was trained in.
-std::vector<double> ffdnetSchedule(int iterations) {
+// iterations each), in the [0, 1] units the model was trained in, times `scale`.
+std::vector<double> ffdnetSchedule(int iterations, double scale) {
     constexpr double kLevels[] = {50.0 / 255, 25.0 / 255, 12.0 / 255, 6.0 / 255};
     std::vector<double> schedule(static_cast<std::size_t>(iterations));
     for (int k = 0; k < iterations; ++k) {
-        schedule[static_cast<std::size_t>(k)] = kLevels[k * 4 / iterations];
+        schedule[static_cast<std::size_t>(k)] = scale * kLevels[k * 4 / iterations];
     }
     return schedule;
 }
@@ -60,7 +60,7 @@ Expected<std::unique_ptr<Solver>> makeSolver(const std::string& name, const Solv
         }
         SolverParams scheduled = params;
         if (scheduled.sigmaSchedule.empty()) {
-            scheduled.sigmaSchedule = ffdnetSchedule(params.iterations);
+            scheduled.sigmaSchedule = ffdnetSchedule(params.iterations, params.sigmaScale);
         }
         solver = std::make_unique<AdmmSolver>(name, scheduled, std::move(denoiser));
     } else {

@@ -20,9 +20,35 @@ TRAINING = ["astronaut.png", "brick.png", "cell.png", "chelsea.png", "clock_moti
             "retina.jpg", "rocket.jpg", "text.png", "logo.png", "color.png"]
 SCALES = [1.0, 0.75, 0.5]
 
+# scikit-image's 21 pictures are too few for the SCI scenes' street and motion textures: more
+# photographs and video frames from Debian packages (none of them is an SCI benchmark scene;
+# pywt's cameraman is left out because it is the validation image).
+OPENCV_DATA = "/usr/share/doc/opencv-doc/examples/data"
+EXTRA_PHOTOS = {
+    "opencv-doc": [OPENCV_DATA + "/" + n for n in [
+        "aero1.jpg", "aero3.jpg", "aloeL.jpg", "apple.jpg", "baboon.jpg", "basketball1.png",
+        "board.jpg", "box_in_scene.png", "building.jpg", "butterfly.jpg", "chicky_512.png",
+        "ela_original.jpg", "fruits.jpg", "graf1.png", "home.jpg", "leuvenA.jpg", "messi5.jpg",
+        "orange.jpg", "rubberwhale1.png", "smarties.png", "squirrel_cls.jpg", "starry_night.jpg",
+        "sudoku.png", "left01.jpg"]],
+    "python3-pywt": ["pywt:aero", "pywt:ascent"],
+    "python3-sklearn": ["/usr/lib/python3/dist-packages/sklearn/datasets/images/china.jpg",
+                        "/usr/lib/python3/dist-packages/sklearn/datasets/images/flower.jpg"],
+    "python3-matplotlib": ["/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg"],
+}
+# (package, file, every n-th frame)
+VIDEOS = [("opencv-doc", OPENCV_DATA + "/vtest.avi", 25), ("opencv-doc", OPENCV_DATA + "/tree.avi", 30),
+          ("opencv-doc", OPENCV_DATA + "/Megamind.avi", 20),
+          ("python3-imageio", "/usr/lib/python3/dist-packages/imageio/resources/images/cockatoo.mp4", 10)]
+VIDEO_SCALES = [1.0, 0.5]
+
 
 def load_gray(name):
     img = skimage.io.imread(os.path.join(DATA_DIR, name))
+    return to_gray(img)
+
+
+def to_gray(img):
     img = np.asarray(img)
     if img.ndim == 3:
         img = rgb2gray(img[..., :3])
@@ -32,15 +58,66 @@ def load_gray(name):
     return img.astype(np.float32)
 
 
+def missing(package, path):
+    return FileNotFoundError("%s not found: it comes with the Debian package %s; install the "
+                             "training packages with scripts/setup --training" % (path, package))
+
+
+def load_extra_photos():
+    out = []
+    for package, paths in EXTRA_PHOTOS.items():
+        for path in paths:
+            if path.startswith("pywt:"):
+                import pywt.data
+                out.append(to_gray(getattr(pywt.data, path[5:])()))
+                continue
+            if not os.path.exists(path):
+                raise missing(package, path)
+            out.append(to_gray(skimage.io.imread(path)))
+    return out
+
+
+def load_video_frames():
+    import cv2
+    out = []
+    for package, path, every in VIDEOS:
+        if not os.path.exists(path):
+            raise missing(package, path)
+        cap = cv2.VideoCapture(path)
+        index = 0
+        while True:
+            ok, frame = cap.read()
+            if not ok:
+                break
+            if index % every == 0:
+                out.append(to_gray(frame[..., ::-1]))
+            index += 1
+    return out
+
+
+def names_used():
+    """What the natural-image share is made of, for the model's JSON."""
+    return {"scikit-image": TRAINING, "scales": SCALES,
+            "photos": {k: [os.path.basename(p) for p in v] for k, v in EXTRA_PHOTOS.items()},
+            "video_frames": ["%s (%s, every %d-th frame)" % (os.path.basename(p), k, n) for k, p, n in VIDEOS],
+            "video_scales": VIDEO_SCALES}
+
+
 class NaturalPatches:
-    def __init__(self, names=TRAINING, scales=SCALES):
+    def __init__(self, names=TRAINING, scales=SCALES, extra=True):
         self.images = []
-        for name in names:
-            base = load_gray(name)
-            for s in scales:
-                img = base if s == 1.0 else skimage.transform.rescale(base, s, anti_aliasing=True)
-                if min(img.shape) >= 80:
-                    self.images.append(img.astype(np.float32))
+        photos = [load_gray(name) for name in names] + (load_extra_photos() if extra else [])
+        for base in photos:
+            self.add(base, scales)
+        if extra:
+            for frame in load_video_frames():
+                self.add(frame, VIDEO_SCALES)
+
+    def add(self, base, scales):
+        for s in scales:
+            img = base if s == 1.0 else skimage.transform.rescale(base, s, anti_aliasing=True)
+            if min(img.shape) >= 80:
+                self.images.append(img.astype(np.float32))
 
     def sample(self, rng, size):
         img = self.images[rng.integers(len(self.images))]
@@ -105,7 +182,7 @@ def streak_scene(rng, size):
 
 
 class PatchSource:
-    """Mix: 60 % natural images, 20 % light springs, 20 % streak-like scenes."""
+    """Mix: 65 % natural images, 20 % light springs, 15 % streak-like scenes."""
 
     def __init__(self, seed):
         self.rng = np.random.default_rng(seed)
@@ -115,10 +192,10 @@ class PatchSource:
         out = np.empty((n, 1, size, size), np.float32)
         for i in range(n):
             u = self.rng.random()
-            if u < 0.6:
+            if u < 0.65:
                 p = self.natural.sample(self.rng, size)
                 p = p * self.rng.uniform(0.5, 1.0)  # exposure
-            elif u < 0.8:
+            elif u < 0.85:
                 p = light_spring(self.rng, size)
             else:
                 p = streak_scene(self.rng, size)

@@ -163,12 +163,12 @@ def main():
         "threads": args.threads,
         "torch": torch.__version__,
         "data": {
-            "mix": "60 % natural-image crops, 20 % simulated light-spring frames, 20 % streak-like "
+            "mix": "65 % natural-image crops, 20 % simulated light-spring frames, 15 % streak-like "
                    "synthetic scenes; Gaussian noise, sigma per patch uniform on [0, sigma_max], or for a low_sigma share of the patches on [0, low_sigma_max]",
-            "natural_images": "scikit-image %s bundled images %s, gray, at scales %s, random "
-                              "%dx%d crops, 8 flips/rotations, exposure x U(0.5, 1)" % (
-                                  __import__("skimage").__version__, data.TRAINING, data.SCALES,
-                                  args.patch, args.patch),
+            "natural_images": {"crops": "random %dx%d crops, 8 flips/rotations, exposure x U(0.5, 1), "
+                                        "gray" % (args.patch, args.patch),
+                               "scikit-image_version": __import__("skimage").__version__,
+                               **data.names_used()},
             "light_springs": "|E_l1 + E_l2|^2 (PHYSICS.md eqs. 2-3), l1 in -3..3, |l1 - l2| in 1..4, "
                              "radius 0.15-0.6 patch, random centre, phase and arm ratio, blur 0-2.5 px",
             "streak_scenes": "gradients plus 1-5 Gaussian blobs, rectangles and lines, smeared "

@@ -284,3 +284,62 @@ TEST(PnpFfdnet, BeatsTvOnASmallSciScene) {
 
 }  // namespace
 }  // namespace cup::core
+
+namespace cup::core {
+namespace {
+
+Cube solveSmallScene(const std::string& algorithm, const SolverParams& params) {
+    SciScene scene = movingCameraScene();
+    auto op = SciOperator::create(scene.masks);
+    EXPECT_TRUE(op.hasValue());
+    Image y = op->makeMeasurement();
+    op->forward(scene.truth, y);
+    auto solver = makeSolver(algorithm, params, loadModel());
+    EXPECT_TRUE(solver.hasValue()) << (solver ? "" : solver.error().describe());
+    Cube x;
+    if (solver) {
+        EXPECT_TRUE((*solver)->solve(*op, y, x).hasValue());
+    }
+    return x;
+}
+
+double maxAbsDifference(const Cube& a, const Cube& b) {
+    EXPECT_EQ(a.size(), b.size());
+    double worst = 0;
+    for (std::size_t k = 0; k < std::min(a.size(), b.size()); ++k) {
+        worst = std::max(worst, double(std::fabs(a.data()[k] - b.data()[k])));
+    }
+    return worst;
+}
+
+// sigma_scale multiplies the default schedule: pnp-ffdnet at scale 2 is pnp-admm with the same
+// model and the schedule 100, 50, 24, 12 (of 255) written out, and differs from scale 1.
+TEST(PnpFfdnet, SigmaScaleMultipliesTheDefaultSchedule) {
+    SolverParams params;
+    params.iterations = 8;
+    params.normalize = false;
+    params.nonnegative = false;
+    SolverParams scaled = params;
+    ASSERT_TRUE(scaled.set("sigma_scale", 2.0).hasValue());
+    SolverParams written = params;
+    ASSERT_TRUE(written
+                    .setSigmaSchedule({100.0 / 255, 100.0 / 255, 50.0 / 255, 50.0 / 255,
+                                       24.0 / 255, 24.0 / 255, 12.0 / 255, 12.0 / 255})
+                    .hasValue());
+    const Cube byScale = solveSmallScene("pnp-ffdnet", scaled);
+    EXPECT_LE(maxAbsDifference(byScale, solveSmallScene("pnp-admm", written)), 1e-6);
+    EXPECT_GT(maxAbsDifference(byScale, solveSmallScene("pnp-ffdnet", params)), 1e-3);
+}
+
+TEST(PnpFfdnet, SigmaScaleMustBePositive) {
+    SolverParams params;
+    for (double bad : {0.0, -1.0, std::nan(""), 1e9}) {
+        auto status = params.set("sigma_scale", bad);
+        ASSERT_FALSE(status.hasValue()) << bad;
+        EXPECT_NE(status.error().describe().find("sigma_scale"), std::string::npos);
+    }
+    EXPECT_EQ(params.sigmaScale, 1.0);
+}
+
+}  // namespace
+}  // namespace cup::core

@@ -138,6 +138,7 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
     CUP_TRY(solverParams.set("tv_weight", r.tvWeight.value_or(0.05)));
     if (r.rho) CUP_TRY(solverParams.set("rho", *r.rho));
     if (r.lambda) CUP_TRY(solverParams.set("lambda", *r.lambda));
+    solverParams.sigmaScale = core::kLightSpringSigmaScale;
     solverParams.init = core::InitialEstimate::kNormalizedAdjoint;
     auto solver = core::makeSolver(r.algorithm, solverParams);
     if (!solver) return fail(std::move(solver).error());
