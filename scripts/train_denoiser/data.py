@@ -34,7 +34,7 @@ EXTRA_PHOTOS = {
     "python3-pywt": ["pywt:aero", "pywt:ascent"],
     "python3-sklearn": ["/usr/lib/python3/dist-packages/sklearn/datasets/images/china.jpg",
                         "/usr/lib/python3/dist-packages/sklearn/datasets/images/flower.jpg"],
-    "python3-matplotlib": ["/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg"],
+    "python-matplotlib-data": ["/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg"],
 }
 # (package, file, every n-th frame)
 VIDEOS = [("opencv-doc", OPENCV_DATA + "/vtest.avi", 25), ("opencv-doc", OPENCV_DATA + "/tree.avi", 30),
@@ -68,7 +68,10 @@ def load_extra_photos():
     for package, paths in EXTRA_PHOTOS.items():
         for path in paths:
             if path.startswith("pywt:"):
-                import pywt.data
+                try:
+                    import pywt.data
+                except ImportError:
+                    raise missing(package, "pywt.data") from None
                 out.append(to_gray(getattr(pywt.data, path[5:])()))
                 continue
             if not os.path.exists(path):

@@ -282,23 +282,13 @@ TEST(PnpFfdnet, BeatsTvOnASmallSciScene) {
     EXPECT_GT(ffdnet, std::max(gapTv, admmTv) + kFfdnetMarginDb);
 }
 
-}  // namespace
-}  // namespace cup::core
-
-namespace cup::core {
-namespace {
-
-Cube solveSmallScene(const std::string& algorithm, const SolverParams& params) {
-    SciScene scene = movingCameraScene();
-    auto op = SciOperator::create(scene.masks);
-    EXPECT_TRUE(op.hasValue());
-    Image y = op->makeMeasurement();
-    op->forward(scene.truth, y);
+Cube solveWithModel(const std::string& algorithm, const SolverParams& params,
+                    const MeasurementOperator& op, const Image& y) {
     auto solver = makeSolver(algorithm, params, loadModel());
     EXPECT_TRUE(solver.hasValue()) << (solver ? "" : solver.error().describe());
     Cube x;
     if (solver) {
-        EXPECT_TRUE((*solver)->solve(*op, y, x).hasValue());
+        EXPECT_TRUE((*solver)->solve(op, y, x).hasValue());
     }
     return x;
 }
@@ -326,9 +316,14 @@ TEST(PnpFfdnet, SigmaScaleMultipliesTheDefaultSchedule) {
                     .setSigmaSchedule({100.0 / 255, 100.0 / 255, 50.0 / 255, 50.0 / 255,
                                        24.0 / 255, 24.0 / 255, 12.0 / 255, 12.0 / 255})
                     .hasValue());
-    const Cube byScale = solveSmallScene("pnp-ffdnet", scaled);
-    EXPECT_LE(maxAbsDifference(byScale, solveSmallScene("pnp-admm", written)), 1e-6);
-    EXPECT_GT(maxAbsDifference(byScale, solveSmallScene("pnp-ffdnet", params)), 1e-3);
+    const SciScene scene = movingCameraScene();
+    auto op = SciOperator::create(scene.masks);
+    ASSERT_TRUE(op.hasValue());
+    Image y = op->makeMeasurement();
+    op->forward(scene.truth, y);
+    const Cube byScale = solveWithModel("pnp-ffdnet", scaled, *op, y);
+    EXPECT_LE(maxAbsDifference(byScale, solveWithModel("pnp-admm", written, *op, y)), 1e-6);
+    EXPECT_GT(maxAbsDifference(byScale, solveWithModel("pnp-ffdnet", params, *op, y)), 1e-3);
 }
 
 TEST(PnpFfdnet, SigmaScaleMustBePositive) {

@@ -46,8 +46,7 @@ struct SolverParams {
 
     // Sets a parameter by its API name (`iterations`, `rho`, `lambda`, `tv_weight`,
     // `tv_iterations`, `tv3d`, `accelerate`, `nonnegative`, `normalize`, `normalized_init`,
-    // `sigma_scale`); bad names and
-    // out-of-range values are errors naming the field.
+    // `sigma_scale`); bad names and out-of-range values are errors naming the field.
     Status set(const std::string& name, double value);
     Status setSigmaSchedule(std::vector<double> schedule);
     Status validate() const;
