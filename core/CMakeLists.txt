@@ -8,10 +8,12 @@ add_library(cup_core STATIC
     src/cup_operator.cpp
     src/sci_operator.cpp
     src/tv_denoiser.cpp
-    # denoise: the learned FFDNet denoiser (OpenCV DNN), its tiling and where its model lives
+    # denoise: the learned FFDNet denoiser (OpenCV DNN), its tiling, where its model lives, and
+    # the dihedral views PnP cycles it through
     src/denoise/cnn_denoiser.cpp
     src/denoise/tile_plan.cpp
     src/denoise/model_path.cpp
+    src/denoise/view_cycling_denoiser.cpp
     src/solver_params.cpp
     src/solver_common.cpp
     src/gap_solver.cpp
@@ -44,6 +46,7 @@ add_library(cup_core STATIC
     src/analysis/model_fit_stages.cpp
     src/analysis/shot_analysis.cpp
     src/analysis/sweep_fit.cpp
+    src/analysis/light_spring_prior.cpp
 )
 add_library(cup::core ALIAS cup_core)
 target_include_directories(cup_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

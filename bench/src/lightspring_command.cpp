@@ -55,7 +55,9 @@ int runLightSpring(const LightSpringOptions& o) {
         {"true_omega_deg_per_ps", r.trueOmegaDegPerPs},
         {"algorithm", o.algorithm},
         {"iterations", o.iterations},
-        {"sigma_scale", o.sigmaScale},
+        {"sigma_scale", r.sigmaScale},
+        {"relative_noise", r.relativeNoise},
+        {"cycle_views", o.cycleViews},
         {"mask", o.calibratedMask ? "calibrated" : "nominal"},
         {"ideal", o.ideal},
         {"seed", o.seed},
@@ -124,8 +126,10 @@ void addLightSpringCommand(CLI::App& app, int* exitCode) {
     cmd->add_option("--tv-weight", o->tvWeight, "TV weight (data normalised)")
         ->capture_default_str();
     cmd->add_option("--sigma-scale", o->sigmaScale,
-                    "pnp-ffdnet: multiplies the σ schedule 50/25/12/6 (of 255)")
-        ->capture_default_str();
+                    "pnp-ffdnet: multiplies the σ schedule 50/25/12/6 (of 255); default: from "
+                    "the shot's relative noise, 4 (bright) to 16 (dim)");
+    cmd->add_flag("!--no-cycle-views", o->cycleViews,
+                  "pnp-ffdnet: every call in the same view (the baseline of view cycling)");
     cmd->add_option("--fit-threads", o->fitThreads, "threads of the model fit")
         ->capture_default_str();
     cmd->add_flag("--json", o->json, "print one JSON object");

@@ -8,6 +8,7 @@
 
 #include <cup/core/calibration.h>
 #include <cup/core/cup_operator.h>
+#include <cup/core/light_spring_prior.h>
 #include <cup/core/lightspring.h>
 #include <cup/core/mask.h>
 #include <cup/core/metrics.h>
@@ -193,7 +194,18 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     core::SolverParams params;
     CUP_TRY(params.set("iterations", o.iterations));
     CUP_TRY(params.set("tv_weight", o.tvWeight));
-    CUP_TRY(params.set("sigma_scale", o.sigmaScale));
+    // The camera's noise model, as the fit uses it. The ideal world has no read noise; a floor
+    // keeps the empty pixels' weights finite.
+    const sim::WorldConfig& effective = world.config();
+    const core::ModelFitNoise noise{effective.sensor.gainAduPerE,
+                                    effective.sensor.excessNoiseFactor,
+                                    std::max(effective.sensor.readNoiseE, 0.5)};
+    auto relativeNoise = core::brightRelativeNoise(*measurement, noise);
+    if (!relativeNoise) return fail(std::move(relativeNoise).error());
+    out.relativeNoise = *relativeNoise;
+    out.sigmaScale = o.sigmaScale.value_or(core::lightSpringSigmaScale(*relativeNoise));
+    CUP_TRY(params.set("sigma_scale", out.sigmaScale));
+    params.cycleViews = o.cycleViews;
     params.init = core::InitialEstimate::kNormalizedAdjoint;
     auto solver = core::makeSolver(o.algorithm, params);
     if (!solver) return fail(std::move(solver).error());
@@ -222,7 +234,6 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     }
 
     // Both routes, as the daemon runs them.
-    const sim::WorldConfig& effective = world.config();
     core::ShotAnalysisInput analysis;
     analysis.measurement = &*measurement;
     analysis.mask = &calibration->mask;
@@ -232,9 +243,7 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     analysis.frames = config.geometry.frames;
     analysis.shearPixelsPerFrame = 1.0;
     analysis.frameInterval = frameInterval;
-    // The ideal world has no read noise; a floor keeps the empty pixels' weights finite.
-    analysis.noise = {effective.sensor.gainAduPerE, effective.sensor.excessNoiseFactor,
-                      std::max(effective.sensor.readNoiseE, 0.5)};
+    analysis.noise = noise;
     analysis.psfSigmaPx = calibration->psfSigmaPx;
     const float darkPeak = *std::max_element(calibration->dark.data(),
                                              calibration->dark.data() + calibration->dark.size());

@@ -3,6 +3,7 @@
 // prints and its tests check). Single-threaded use.
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,7 +31,9 @@ struct LightSpringOptions {
     std::string algorithm = "gap-tv";
     int iterations = 60;
     double tvWeight = 0.05;
-    double sigmaScale = core::kLightSpringSigmaScale;  // pnp-ffdnet's schedule scale
+    // pnp-ffdnet's schedule scale; unset: from the shot's noise (core::lightSpringSigmaScale).
+    std::optional<double> sigmaScale;
+    bool cycleViews = true;                            // pnp-ffdnet's dihedral view cycling
     int calibrationFrames = 8;
     int fitThreads = 2;
     bool json = false;
@@ -55,6 +58,8 @@ struct LightSpringOutcome {
     double reducedChi2Roi = 0;
     double reducedChi2All = 0;
     double reconstructionSeconds = 0;
+    double relativeNoise = 0;  // core::brightRelativeNoise of the dark-subtracted frame
+    double sigmaScale = 0;     // what pnp-ffdnet's schedule was multiplied by
     double fitSeconds = 0;
     double analysisCpuSeconds = 0;  // CPU time of both routes' analysis, all threads
     double psfSigmaPx = 0;

@@ -42,6 +42,8 @@ struct SciOptions {
     bool snapshotsGiven = false;
     double tvWeight = 0.3;
     int tvIterations = 5;
+    double sigmaScale = 1.0;  // pnp-ffdnet's schedule scale: natural video keeps 1
+    bool cycleViews = true;   // pnp-ffdnet's dihedral view cycling
     bool json = false;
 };
 
@@ -99,6 +101,8 @@ Expected<core::SolverParams> solverParams(const SciOptions& o) {
     CUP_TRY(params.set("iterations", o.iterations));
     CUP_TRY(params.set("tv_weight", o.tvWeight));
     CUP_TRY(params.set("tv_iterations", o.tvIterations));
+    CUP_TRY(params.set("sigma_scale", o.sigmaScale));
+    params.cycleViews = o.cycleViews;
     // The reference's settings: accelerated GAP from x0 = Aᵀy on data / 255, not rescaled,
     // never clamped (clamping at 0 costs 7 dB after 5 iterations on runner).
     params.accelerate = true;
@@ -188,6 +192,8 @@ int runSci(const SciOptions& o) {
             {"compression_ratio", ratio},
             {"tv_weight", o.tvWeight},
             {"tv_iterations", o.tvIterations},
+            {"sigma_scale", o.sigmaScale},
+            {"cycle_views", o.cycleViews},
             {"threads", omp_get_max_threads()},
         };
         std::cout << out.dump() << "\n";
@@ -219,6 +225,11 @@ void addSciCommand(CLI::App& app, int* exitCode) {
     cmd->add_option("--tv-weight", o->tvWeight, "TV weight (data / 255)")->capture_default_str();
     cmd->add_option("--tv-iterations", o->tvIterations, "Chambolle iterations per call")
         ->capture_default_str();
+    cmd->add_option("--sigma-scale", o->sigmaScale,
+                    "pnp-ffdnet: multiplies the σ schedule 50/25/12/6 (of 255)")
+        ->capture_default_str();
+    cmd->add_flag("!--no-cycle-views", o->cycleViews,
+                  "pnp-ffdnet: every call in the same view (the baseline of view cycling)");
     cmd->add_flag("--json", o->json, "print one JSON object");
     cmd->callback([o, snapshots, exitCode] {
         o->snapshotsGiven = snapshots->count() > 0;

@@ -20,6 +20,7 @@ Expected<SolveReport> AdmmSolver::solve(const MeasurementOperator& op, const Ima
     if (!prepared) return fail(std::move(prepared).error());
     const detail::SolveSetup& setup = *prepared;
     SolveReport report;
+    denoiser_->startSolve();
 
     auto zBuffer = Cube::create(theta.shape());
     if (!zBuffer) return fail(std::move(zBuffer).error());

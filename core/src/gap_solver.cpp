@@ -18,6 +18,7 @@ Expected<SolveReport> GapSolver::solve(const MeasurementOperator& op, const Imag
     if (!prepared) return fail(std::move(prepared).error());
     const detail::SolveSetup& setup = *prepared;
     SolveReport report;
+    denoiser_->startSolve();
 
     Image ax = op.makeMeasurement();
     Image accumulated = op.makeMeasurement();  // y1 of the accelerated update

@@ -53,6 +53,7 @@ Status SolverParams::set(const std::string& name, double value) {
     if (name == "nonnegative") return setBool(name, value, nonnegative);
     if (name == "normalize") return setBool(name, value, normalize);
     if (name == "sigma_scale") return setPositive(name, value, 100.0, sigmaScale);
+    if (name == "cycle_views") return setBool(name, value, cycleViews);
     if (name == "normalized_init") {
         bool normalized = init == InitialEstimate::kNormalizedAdjoint;
         CUP_TRY(setBool(name, value, normalized));
@@ -62,7 +63,7 @@ Status SolverParams::set(const std::string& name, double value) {
     return Error::invalidParams(
         "name",
         "one of iterations, rho, lambda, tv_weight, tv_iterations, tv3d, accelerate, "
-        "nonnegative, normalize, normalized_init, sigma_scale",
+        "nonnegative, normalize, normalized_init, sigma_scale, cycle_views",
         name, "unknown solver parameter '" + name + "'");
 }
 

@@ -2,6 +2,7 @@
 #include <cup/core/cnn_denoiser.h>
 #include <cup/core/solver.h>
 #include <cup/core/tv_denoiser.h>
+#include <cup/core/view_cycling_denoiser.h>
 
 #include "admm_solver.h"
 #include "gap_solver.h"
@@ -57,6 +58,9 @@ Expected<std::unique_ptr<Solver>> makeSolver(const std::string& name, const Solv
             auto cnn = CnnDenoiser::load();
             if (!cnn) return fail(std::move(cnn).error());
             denoiser = std::move(*cnn);
+        }
+        if (params.cycleViews) {
+            denoiser = std::make_unique<ViewCyclingDenoiser>(std::move(denoiser));
         }
         SolverParams scheduled = params;
         if (scheduled.sigmaSchedule.empty()) {

@@ -7,6 +7,8 @@ cup_add_test_executable(core_tests unit
         operator_test.cpp
         tv_denoiser_test.cpp
         cnn_denoiser_test.cpp
+        view_cycling_denoiser_test.cpp
+        light_spring_prior_test.cpp
         solver_test.cpp
         metrics_test.cpp
         rotation_analysis_test.cpp

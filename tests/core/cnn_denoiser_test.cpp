@@ -7,6 +7,7 @@
 #include <cup/core/metrics.h>
 #include <cup/core/sci_operator.h>
 #include <cup/core/solver.h>
+#include <cup/core/view_cycling_denoiser.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -282,15 +283,39 @@ TEST(PnpFfdnet, BeatsTvOnASmallSciScene) {
     EXPECT_GT(ffdnet, std::max(gapTv, admmTv) + kFfdnetMarginDb);
 }
 
-Cube solveWithModel(const std::string& algorithm, const SolverParams& params,
-                    const MeasurementOperator& op, const Image& y) {
-    auto solver = makeSolver(algorithm, params, loadModel());
+Cube solveWith(const std::string& algorithm, const SolverParams& params,
+                const MeasurementOperator& op, const Image& y, std::unique_ptr<Denoiser> denoiser) {
+    auto solver = makeSolver(algorithm, params, std::move(denoiser));
     EXPECT_TRUE(solver.hasValue()) << (solver ? "" : solver.error().describe());
     Cube x;
     if (solver) {
         EXPECT_TRUE((*solver)->solve(op, y, x).hasValue());
     }
     return x;
+}
+
+Cube solveWithModel(const std::string& algorithm, const SolverParams& params,
+                    const MeasurementOperator& op, const Image& y) {
+    return solveWith(algorithm, params, op, y, loadModel());
+}
+
+std::unique_ptr<Denoiser> cyclingModel() {
+    return std::make_unique<ViewCyclingDenoiser>(loadModel());
+}
+
+// The small scene's measurement, for tests that compare solvers on it.
+struct MeasuredScene {
+    SciOperator op;
+    Image y;
+};
+
+MeasuredScene measuredCameraScene() {
+    const SciScene scene = movingCameraScene();
+    auto op = SciOperator::create(scene.masks);
+    EXPECT_TRUE(op.hasValue());
+    Image y = op->makeMeasurement();
+    op->forward(scene.truth, y);
+    return {std::move(*op), std::move(y)};
 }
 
 double maxAbsDifference(const Cube& a, const Cube& b) {
@@ -303,7 +328,8 @@ double maxAbsDifference(const Cube& a, const Cube& b) {
 }
 
 // sigma_scale multiplies the default schedule: pnp-ffdnet at scale 2 is pnp-admm with the same
-// model and the schedule 100, 50, 24, 12 (of 255) written out, and differs from scale 1.
+// (view-cycled) model and the schedule 100, 50, 24, 12 (of 255) written out, and differs from
+// scale 1.
 TEST(PnpFfdnet, SigmaScaleMultipliesTheDefaultSchedule) {
     SolverParams params;
     params.iterations = 8;
@@ -316,14 +342,38 @@ TEST(PnpFfdnet, SigmaScaleMultipliesTheDefaultSchedule) {
                     .setSigmaSchedule({100.0 / 255, 100.0 / 255, 50.0 / 255, 50.0 / 255,
                                        24.0 / 255, 24.0 / 255, 12.0 / 255, 12.0 / 255})
                     .hasValue());
-    const SciScene scene = movingCameraScene();
-    auto op = SciOperator::create(scene.masks);
-    ASSERT_TRUE(op.hasValue());
-    Image y = op->makeMeasurement();
-    op->forward(scene.truth, y);
-    const Cube byScale = solveWithModel("pnp-ffdnet", scaled, *op, y);
-    EXPECT_LE(maxAbsDifference(byScale, solveWithModel("pnp-admm", written, *op, y)), 1e-6);
-    EXPECT_GT(maxAbsDifference(byScale, solveWithModel("pnp-ffdnet", params, *op, y)), 1e-3);
+    const MeasuredScene s = measuredCameraScene();
+    const Cube byScale = solveWithModel("pnp-ffdnet", scaled, s.op, s.y);
+    EXPECT_LE(maxAbsDifference(byScale, solveWith("pnp-admm", written, s.op, s.y, cyclingModel())),
+              1e-6);
+    EXPECT_GT(maxAbsDifference(byScale, solveWithModel("pnp-ffdnet", params, s.op, s.y)), 1e-3);
+}
+
+// pnp-ffdnet cycles its model through the dihedral views: it is pnp-admm with the model in a
+// ViewCyclingDenoiser, each solve restarts the cycle (a second solve repeats the first), and
+// cycle_views = 0 is pnp-admm with the bare model.
+TEST(PnpFfdnet, CyclesTheModelsViewsAndRestartsTheCycleEachSolve) {
+    SolverParams params;
+    params.iterations = 6;
+    params.normalize = false;
+    params.nonnegative = false;
+    ASSERT_TRUE(params.setSigmaSchedule({50.0 / 255, 25.0 / 255, 12.0 / 255}).hasValue());
+    const MeasuredScene s = measuredCameraScene();
+
+    auto solver = makeSolver("pnp-ffdnet", params);
+    ASSERT_TRUE(solver.hasValue()) << (solver ? "" : solver.error().describe());
+    Cube first, second;
+    ASSERT_TRUE((*solver)->solve(s.op, s.y, first).hasValue());
+    ASSERT_TRUE((*solver)->solve(s.op, s.y, second).hasValue());
+    EXPECT_EQ(maxAbsDifference(first, second), 0.0);
+    EXPECT_LE(maxAbsDifference(first, solveWith("pnp-admm", params, s.op, s.y, cyclingModel())),
+              1e-6);
+
+    SolverParams fixed = params;
+    ASSERT_TRUE(fixed.set("cycle_views", 0).hasValue());
+    const Cube oneView = solveWithModel("pnp-ffdnet", fixed, s.op, s.y);
+    EXPECT_LE(maxAbsDifference(oneView, solveWithModel("pnp-admm", params, s.op, s.y)), 1e-6);
+    EXPECT_GT(maxAbsDifference(oneView, first), 1e-3);
 }
 
 TEST(PnpFfdnet, SigmaScaleMustBePositive) {

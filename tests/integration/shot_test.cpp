@@ -10,6 +10,7 @@
 #include <fstream>
 #include <thread>
 
+#include <cup/core/light_spring_prior.h>
 #include <cup/core/lightspring.h>
 #include <cup/core/units.h>
 
@@ -340,6 +341,58 @@ TEST_F(Restart, ShotsSurviveARestart) {
     ASSERT_TRUE(list) << list.error().message;
     ASSERT_EQ(list->size(), 1u);
     EXPECT_EQ((*list)[0]["shot_id"], (*shot)["shot_id"]);
+}
+
+// pnp-ffdnet's prior follows the shot's photon noise: a default shot (2000 photoelectrons at
+// its peak) keeps about the bright-shot scale, a dim one (300) gets the dim-shot scale, and the
+// summary reports the relative noise and the scale that follows from it. A few iterations are
+// enough: what is checked is the choice, not the frames. The start-up calibration's dark
+// frame is what makes the raw frame's bright end photoelectrons rather than offset.
+Json pnpFfdnetReconstruction(RpcClient& client) {
+    auto shot = client.call("shot.acquire",
+                            {{"delay_fs", 30}, {"algorithm", "pnp-ffdnet"}, {"iterations", 4}},
+                            milliseconds(300000));
+    EXPECT_TRUE(shot) << (shot ? "" : shot.error().message);
+    if (!shot) return Json();
+    const Json& r = (*shot)["reconstruction"];
+    std::printf("relative noise %s, sigma_scale %s\n", r.value("relative_noise", Json()).dump().c_str(),
+                r.value("sigma_scale", Json()).dump().c_str());
+    return r;
+}
+
+class BrightShotPrior : public LabDaemonTest {
+protected:
+    BrightShotPrior() : LabDaemonTest(Json::object(), true) {}
+};
+
+class DimShotPrior : public LabDaemonTest {
+protected:
+    DimShotPrior() : LabDaemonTest(Json{{"sim", {{"world", {{"peak_photoelectrons", 300}}}}}}, true) {}
+};
+
+TEST_F(BrightShotPrior, PnpFfdnetKeepsAboutTheBrightShotScaleAndTvHasNone) {
+    const Json r = pnpFfdnetReconstruction(client_);
+    ASSERT_TRUE(r.contains("sigma_scale")) << r.dump();
+    const double noise = r["relative_noise"].get<double>();
+    // Poisson and MCP noise of ~2000 photoelectrons summed over the sheared frames.
+    EXPECT_GT(noise, 0.025);
+    EXPECT_LT(noise, 0.045);
+    EXPECT_DOUBLE_EQ(r["sigma_scale"].get<double>(), core::lightSpringSigmaScale(noise));
+    EXPECT_GE(r["sigma_scale"].get<double>(), core::kBrightShotSigmaScale);
+    EXPECT_LT(r["sigma_scale"].get<double>(), 6.0);
+
+    // TV has no learned prior to scale.
+    auto tv = client_.call("shot.acquire", {{"delay_fs", 30}, {"iterations", 4}}, milliseconds(300000));
+    ASSERT_TRUE(tv) << tv.error().message;
+    EXPECT_EQ((*tv)["reconstruction"]["algorithm"], "admm-tv");
+    EXPECT_FALSE((*tv)["reconstruction"].contains("sigma_scale"));
+}
+
+TEST_F(DimShotPrior, PnpFfdnetTakesTheDimShotScale) {
+    const Json r = pnpFfdnetReconstruction(client_);
+    ASSERT_TRUE(r.contains("sigma_scale")) << r.dump();
+    EXPECT_GT(r["relative_noise"].get<double>(), core::kDimShotRelativeNoise);
+    EXPECT_DOUBLE_EQ(r["sigma_scale"].get<double>(), core::kDimShotSigmaScale);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 
 #include <cup/core/calibration.h>
 #include <cup/core/cup_operator.h>
+#include <cup/core/light_spring_prior.h>
 #include <cup/core/shot_analysis.h>
 #include <cup/core/solver.h>
 #include <cup/core/units.h>
@@ -138,7 +139,12 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
     CUP_TRY(solverParams.set("tv_weight", r.tvWeight.value_or(0.05)));
     if (r.rho) CUP_TRY(solverParams.set("rho", *r.rho));
     if (r.lambda) CUP_TRY(solverParams.set("lambda", *r.lambda));
-    solverParams.sigmaScale = core::kLightSpringSigmaScale;
+    // The camera's noise model, as the fit uses it; the dimmer the shot, the stronger the
+    // learned prior (light_spring_prior.h).
+    const core::ModelFitNoise noise{g.gainAduPerE, g.excessNoiseFactor, std::max(g.readNoiseE, 0.5)};
+    auto relativeNoise = core::brightRelativeNoise(shot.measurement, noise);
+    solverParams.sigmaScale =
+        core::lightSpringSigmaScale(relativeNoise ? *relativeNoise : std::nan(""));
     solverParams.init = core::InitialEstimate::kNormalizedAdjoint;
     auto solver = core::makeSolver(r.algorithm, solverParams);
     if (!solver) return fail(std::move(solver).error());
@@ -185,6 +191,15 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
                            {"frame_interval_ps", units::secondsToPs(shot.frameIntervalS)},
                            {"mask", shot.calibratedMask ? "calibrated" : "nominal"},
                            {"params", r.toJson()}};
+    if (r.algorithm == "pnp-ffdnet") {
+        shot.reconstruction["sigma_scale"] = solverParams.sigmaScale;
+        shot.reconstruction["relative_noise"] = relativeNoise ? number(*relativeNoise) : Json();
+        if (!relativeNoise) {
+            shot.warnings.push_back("the shot's noise could not be estimated (" +
+                                    relativeNoise.error().message +
+                                    "): pnp-ffdnet used the bright-shot prior");
+        }
+    }
     shot.cube = std::move(cube);
     if (!params.analyze) return ok();
 
@@ -199,7 +214,7 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
     in.frames = g.frames;
     in.shearPixelsPerFrame = g.shearPixelsPerFrame;
     in.frameInterval = shot.frameIntervalS;
-    in.noise = {g.gainAduPerE, g.excessNoiseFactor, std::max(g.readNoiseE, 0.5)};
+    in.noise = noise;
     if (auto psf = calibrations_.psf()) in.psfSigmaPx = psf->psf.sigmaPx;
     float darkPeak = 0;
     if (shot.dark) darkPeak = *std::max_element(shot.dark->data(), shot.dark->data() + shot.dark->size());

@@ -15,6 +15,9 @@ public:
     // `strength`: the noise level σ (for a CNN) or the regularisation weight (for TV), in the
     // units of the cube's values.
     virtual Status denoise(Cube& x, float strength) = 0;
+    // A solve begins: a denoiser whose calls form a sequence (ViewCyclingDenoiser) restarts
+    // it, so that a reconstruction does not depend on the ones before it.
+    virtual void startSolve() {}
 };
 
 }  // namespace cup::core

@@ -41,23 +41,19 @@ struct SolverParams {
     std::vector<double> sigmaSchedule;
     // Multiplies pnp-ffdnet's default schedule (not one given in sigmaSchedule). Natural video
     // (the SCI benchmark) wants 1; light springs, smooth fields of 32 overlapping frames, want a
-    // stronger prior: kLightSpringSigmaScale.
+    // stronger prior that grows as the shot dims: lightSpringSigmaScale (light_spring_prior.h).
     double sigmaScale = 1.0;
+    // pnp-ffdnet denoises call k in the k-th dihedral view (ViewCyclingDenoiser).
+    bool cycleViews = true;
 
     // Sets a parameter by its API name (`iterations`, `rho`, `lambda`, `tv_weight`,
     // `tv_iterations`, `tv3d`, `accelerate`, `nonnegative`, `normalize`, `normalized_init`,
-    // `sigma_scale`); bad names and out-of-range values are errors naming the field.
+    // `sigma_scale`, `cycle_views`); bad names and out-of-range values are errors naming the field.
     Status set(const std::string& name, double value);
     Status setSigmaSchedule(std::vector<double> schedule);
     Status validate() const;
     double strengthAt(int iteration) const;
 };
-
-// pnp-ffdnet's sigmaScale for light-spring shots (the daemon's and cup-bench lightspring's
-// default). Measured on the paper's four cases with the committed model: scale 1 → 4 raises
-// the PSNR by 1.8-4.1 dB and cuts the reconstruction route's Ω error (README, "Learned
-// denoiser"); 2.5 was 0.2-0.5 dB below 4.
-inline constexpr double kLightSpringSigmaScale = 4.0;
 
 enum class SolveStatus { kCompleted, kCancelled, kDiverged };
 const char* toString(SolveStatus status);
