@@ -20,7 +20,9 @@ std::string cupBench(const std::string& arguments) {
     return line;
 }
 
-TEST(LightSpringMatrix, SmokeRunMeetsTheTargetsOnTwoCases) {
+// Slow: accuracy targets, checked in Release (65 s under the sanitizers); PrintsATableRowPerCase
+// runs the same code there.
+TEST(LightSpringMatrix, SlowSmokeRunMeetsTheTargetsOnTwoCases) {
     const auto result = cup::test::runCommand(
         cupBench("lightspring-matrix --seeds 1 --cases paper-1,still-4 --json --quiet"));
     ASSERT_EQ(result.exitCode, 0) << result.output;

@@ -370,7 +370,8 @@ protected:
     DimShotPrior() : LabDaemonTest(Json{{"sim", {{"world", {{"peak_photoelectrons", 300}}}}}}, true) {}
 };
 
-TEST_F(BrightShotPrior, PnpFfdnetKeepsAboutTheBrightShotScaleAndTvHasNone) {
+// Slow: 50 s under the sanitizers; DimShotPrior takes the same path there.
+TEST_F(BrightShotPrior, SlowPnpFfdnetKeepsAboutTheBrightShotScaleAndTvHasNone) {
     const Json r = pnpFfdnetReconstruction(client_);
     ASSERT_TRUE(r.contains("sigma_scale")) << r.dump();
     const double noise = r["relative_noise"].get<double>();

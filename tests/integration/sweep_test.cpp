@@ -142,7 +142,9 @@ protected:
 
 class Sweep : public SweepTest {};
 
-TEST_F(Sweep, EveryPointIsOnDiskWhenItsEventArrivesAndTheFitFollows) {
+// Slow: the longest sweep of the suite (154 s under the sanitizers); the other sweep tests take
+// the same paths there.
+TEST_F(Sweep, SlowEveryPointIsOnDiskWhenItsEventArrivesAndTheFitFollows) {
     const std::vector<double> delays{-40, -20, 0, 20, 40};
     const std::string id = start({{"delays_fs", delays}, {"iterations", 10}});
     ASSERT_FALSE(id.empty());
