@@ -9,7 +9,6 @@
 
 #include <cup/core/expected.h>
 #include <cup/core/model_fit.h>
-#include <cup/core/solver.h>
 #include <cup/sim/world.h>
 
 namespace cup::bench {

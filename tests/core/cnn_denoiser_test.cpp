@@ -253,11 +253,23 @@ SciScene movingCameraScene() {
     return s;
 }
 
-double reconstructPsnr(const std::string& algorithm, const SciScene& scene) {
+// The small scene, its operator and its measurement, for tests that compare solvers on it.
+struct MeasuredScene {
+    Cube truth;
+    SciOperator op;
+    Image y;
+};
+
+MeasuredScene measuredCameraScene() {
+    SciScene scene = movingCameraScene();
     auto op = SciOperator::create(scene.masks);
     EXPECT_TRUE(op.hasValue());
     Image y = op->makeMeasurement();
     op->forward(scene.truth, y);
+    return {std::move(scene.truth), std::move(*op), std::move(y)};
+}
+
+double reconstructPsnr(const std::string& algorithm, const MeasuredScene& scene) {
     SolverParams params;  // the SCI benchmark's settings (cup-bench sci)
     params.iterations = 40;
     params.accelerate = true;
@@ -267,7 +279,7 @@ double reconstructPsnr(const std::string& algorithm, const SciScene& scene) {
     EXPECT_TRUE(solver.hasValue()) << (solver ? "" : solver.error().describe());
     if (!solver) return 0;
     Cube x;
-    auto report = (*solver)->solve(*op, y, x);
+    auto report = (*solver)->solve(scene.op, scene.y, x);
     EXPECT_TRUE(report.hasValue());
     EXPECT_EQ(report->status, SolveStatus::kCompleted);
     return *meanFramePsnr(scene.truth, x, 1.0);
@@ -275,7 +287,7 @@ double reconstructPsnr(const std::string& algorithm, const SciScene& scene) {
 
 // The scene is the camera image, held out of training; the masks are not the benchmark's.
 TEST(PnpFfdnet, BeatsTvOnASmallSciScene) {
-    const SciScene scene = movingCameraScene();
+    const MeasuredScene scene = measuredCameraScene();
     const double gapTv = reconstructPsnr("gap-tv", scene);
     const double admmTv = reconstructPsnr("admm-tv", scene);
     const double ffdnet = reconstructPsnr("pnp-ffdnet", scene);
@@ -301,21 +313,6 @@ Cube solveWithModel(const std::string& algorithm, const SolverParams& params,
 
 std::unique_ptr<Denoiser> cyclingModel() {
     return std::make_unique<ViewCyclingDenoiser>(loadModel());
-}
-
-// The small scene's measurement, for tests that compare solvers on it.
-struct MeasuredScene {
-    SciOperator op;
-    Image y;
-};
-
-MeasuredScene measuredCameraScene() {
-    const SciScene scene = movingCameraScene();
-    auto op = SciOperator::create(scene.masks);
-    EXPECT_TRUE(op.hasValue());
-    Image y = op->makeMeasurement();
-    op->forward(scene.truth, y);
-    return {std::move(*op), std::move(y)};
 }
 
 double maxAbsDifference(const Cube& a, const Cube& b) {

@@ -22,13 +22,13 @@ TEST(BrightRelativeNoise, IsTheNoiseModelsRelativeSpreadAtTheBrightEnd) {
     const double m = 990.0;
     EXPECT_NEAR(*brightRelativeNoise(ramp, kCamera), std::sqrt(0.75 * m + 2.25) / m, 1e-12);
 
-    // Four times the light halves the shot-noise part.
+    // Without read noise only the fit's floor of a tenth of an electron, (0.1 · 0.5)² ADU², is
+    // left beside the shot noise, and four times the light nearly halves the relative noise.
     Image brighter(20, 50);
     brighter.fill(1600.0f);
     const ModelFitNoise noReadNoise{0.5, 1.5, 0.0};
-    EXPECT_NEAR(
-        *brightRelativeNoise(flat, noReadNoise) / *brightRelativeNoise(brighter, noReadNoise), 2.0,
-        1e-12);
+    EXPECT_NEAR(*brightRelativeNoise(flat, noReadNoise), std::sqrt(300.0025) / 400.0, 1e-12);
+    EXPECT_NEAR(*brightRelativeNoise(brighter, noReadNoise), std::sqrt(1200.0025) / 1600.0, 1e-12);
 }
 
 TEST(BrightRelativeNoise, AFrameWithoutLightOrABadNoiseModelIsAnError) {

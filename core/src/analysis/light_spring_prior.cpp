@@ -5,6 +5,8 @@
 #include <cmath>
 #include <vector>
 
+#include "analysis/model_fit_input.h"
+
 namespace cup::core {
 
 namespace {
@@ -35,9 +37,7 @@ Expected<double> brightRelativeNoise(const Image& measurement, const ModelFitNoi
             "the shot's brightest 1 % of pixels hold no light (" + std::to_string(bright) +
                 " ADU): check the source and the dark frame");
     }
-    const double readAdu = noise.gain * noise.readNoise;
-    const double variance = noise.gain * noise.excessNoiseFactor * bright + readAdu * readAdu;
-    return std::sqrt(variance) / bright;
+    return std::sqrt(fit::makeNoiseModel(noise).variance(bright)) / bright;
 }
 
 double lightSpringSigmaScale(double relativeNoise) {

@@ -139,12 +139,22 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
     CUP_TRY(solverParams.set("tv_weight", r.tvWeight.value_or(0.05)));
     if (r.rho) CUP_TRY(solverParams.set("rho", *r.rho));
     if (r.lambda) CUP_TRY(solverParams.set("lambda", *r.lambda));
-    // The camera's noise model, as the fit uses it; the dimmer the shot, the stronger the
-    // learned prior (light_spring_prior.h).
+    // The camera's noise model, as the fit uses it.
     const core::ModelFitNoise noise{g.gainAduPerE, g.excessNoiseFactor, std::max(g.readNoiseE, 0.5)};
-    auto relativeNoise = core::brightRelativeNoise(shot.measurement, noise);
-    solverParams.sigmaScale =
-        core::lightSpringSigmaScale(relativeNoise ? *relativeNoise : std::nan(""));
+    // pnp-ffdnet only: the dimmer the shot, the stronger its learned prior (light_spring_prior.h).
+    Json learnedPrior;
+    if (r.algorithm == "pnp-ffdnet") {
+        auto relativeNoise = core::brightRelativeNoise(shot.measurement, noise);
+        solverParams.sigmaScale =
+            core::lightSpringSigmaScale(relativeNoise ? *relativeNoise : std::nan(""));
+        learnedPrior = {{"sigma_scale", solverParams.sigmaScale},
+                        {"relative_noise", relativeNoise ? number(*relativeNoise) : Json()}};
+        if (!relativeNoise) {
+            shot.warnings.push_back("the shot's noise could not be estimated (" +
+                                    relativeNoise.error().message +
+                                    "): pnp-ffdnet used the bright-shot prior");
+        }
+    }
     solverParams.init = core::InitialEstimate::kNormalizedAdjoint;
     auto solver = core::makeSolver(r.algorithm, solverParams);
     if (!solver) return fail(std::move(solver).error());
@@ -191,15 +201,7 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
                            {"frame_interval_ps", units::secondsToPs(shot.frameIntervalS)},
                            {"mask", shot.calibratedMask ? "calibrated" : "nominal"},
                            {"params", r.toJson()}};
-    if (r.algorithm == "pnp-ffdnet") {
-        shot.reconstruction["sigma_scale"] = solverParams.sigmaScale;
-        shot.reconstruction["relative_noise"] = relativeNoise ? number(*relativeNoise) : Json();
-        if (!relativeNoise) {
-            shot.warnings.push_back("the shot's noise could not be estimated (" +
-                                    relativeNoise.error().message +
-                                    "): pnp-ffdnet used the bright-shot prior");
-        }
-    }
+    if (!learnedPrior.is_null()) shot.reconstruction.update(learnedPrior);
     shot.cube = std::move(cube);
     if (!params.analyze) return ok();
 

@@ -11,8 +11,8 @@
 
 namespace cup::core {
 
-// √var(m) / m at m = the 99th percentile of the frame's pixels, var in ADU² from `noise`
-// (gain·F·m + (gain·read)²). A frame without light there (m ≤ 0) or a noise model that is not
+// √var(m) / m at m = the 99th percentile of the frame's pixels, var in ADU² from `noise` as the
+// model fit computes it (gain·F·m + (gain·read)², at least (0.1·gain)²). A frame without light there (m ≤ 0) or a noise model that is not
 // positive and finite is an invalid_params Error.
 Expected<double> brightRelativeNoise(const Image& measurement, const ModelFitNoise& noise);
 
