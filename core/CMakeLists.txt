@@ -16,6 +16,7 @@ add_library(cup_core STATIC
     src/denoise/view_cycling_denoiser.cpp
     src/solver_params.cpp
     src/solver_common.cpp
+    src/iterate_mean.cpp
     src/gap_solver.cpp
     src/admm_solver.cpp
     src/solver_registry.cpp

@@ -7,6 +7,7 @@
 
 #include <cmath>
 
+#include "iterate_mean.h"
 #include "solver_common.h"
 
 namespace cup::core {
@@ -26,6 +27,8 @@ Expected<SolveReport> AdmmSolver::solve(const MeasurementOperator& op, const Ima
     if (!zBuffer) return fail(std::move(zBuffer).error());
     auto dualBuffer = Cube::create(theta.shape());
     if (!dualBuffer) return fail(std::move(dualBuffer).error());
+    auto mean = detail::IterateMean::create(params_.averageLast, params_.iterations, theta.shape());
+    if (!mean) return fail(std::move(mean).error());
     Cube& z = *zBuffer;        // θ + b, then the data-consistent x
     Cube& dual = *dualBuffer;  // b
     // A θ, A b and A x are tracked in measurement space: A x = A z + λ diag ⊙ r exactly (A Aᵀ
@@ -74,6 +77,7 @@ Expected<SolveReport> AdmmSolver::solve(const MeasurementOperator& op, const Ima
             CUP_TRY(denoiser_->denoise(theta, static_cast<float>(params_.strengthAt(k))));
         }
         if (params_.nonnegative) detail::clampNonNegative(theta);
+        mean->add(k, theta);
 #pragma omp parallel for simd schedule(static)
         for (std::size_t p = 0; p < n; ++p) bp[p] -= zp[p] - tp[p];
         {
@@ -96,6 +100,7 @@ Expected<SolveReport> AdmmSolver::solve(const MeasurementOperator& op, const Ima
         }
         if (control.progress) control.progress({k + 1, params_.iterations, residual});
     }
+    if (report.status == SolveStatus::kCompleted) mean->finish(theta);
     if (report.status == SolveStatus::kCompleted && !detail::isFinite(theta)) {
         report.status = SolveStatus::kDiverged;
     }

@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "iterate_mean.h"
 #include "solver_common.h"
 
 namespace cup::core {
@@ -20,6 +21,8 @@ Expected<SolveReport> GapSolver::solve(const MeasurementOperator& op, const Imag
     SolveReport report;
     denoiser_->startSolve();
 
+    auto mean = detail::IterateMean::create(params_.averageLast, params_.iterations, x.shape());
+    if (!mean) return fail(std::move(mean).error());
     Image ax = op.makeMeasurement();
     Image accumulated = op.makeMeasurement();  // y1 of the accelerated update
     const std::size_t m = ax.size();
@@ -59,6 +62,7 @@ Expected<SolveReport> GapSolver::solve(const MeasurementOperator& op, const Imag
             CUP_TRY(denoiser_->denoise(x, static_cast<float>(params_.strengthAt(k))));
         }
         if (params_.nonnegative) detail::clampNonNegative(x);
+        mean->add(k, x);
         report.iterations = k + 1;
         const double residual = detail::relativeNorm(residualSquared, setup.yNorm);
         if (!std::isfinite(residual)) {
@@ -67,6 +71,7 @@ Expected<SolveReport> GapSolver::solve(const MeasurementOperator& op, const Imag
         }
         if (control.progress) control.progress({k + 1, params_.iterations, residual});
     }
+    if (report.status == SolveStatus::kCompleted) mean->finish(x);
     if (report.status == SolveStatus::kCompleted && !detail::isFinite(x)) {
         report.status = SolveStatus::kDiverged;
     }

@@ -87,6 +87,11 @@ Status SolverParams::validate() const {
     CUP_TRY(copy.set("tv_iterations", tvIterations));
     CUP_TRY(copy.set("sigma_scale", sigmaScale));
     CUP_TRY(copy.setSigmaSchedule(sigmaSchedule));
+    if (averageLast < 0 || averageLast > kMaxIterations) {
+        return Error::invalidParams("average_last",
+                                    "0 to " + std::to_string(kMaxIterations) + " estimates",
+                                    static_cast<std::int64_t>(averageLast));
+    }
     return ok();
 }
 

@@ -4,6 +4,8 @@
 #include <cup/core/tv_denoiser.h>
 #include <cup/core/view_cycling_denoiser.h>
 
+#include <algorithm>
+
 #include "admm_solver.h"
 #include "gap_solver.h"
 
@@ -27,6 +29,14 @@ std::vector<double> ffdnetSchedule(int iterations, double scale) {
         schedule[static_cast<std::size_t>(k)] = scale * kLevels[k * 4 / iterations];
     }
     return schedule;
+}
+
+// How many iterations at the end of the solve share the last iteration's strength.
+int finalStageIterations(const SolverParams& params) {
+    const int last = params.iterations - 1;
+    int k = last;
+    while (k > 0 && params.strengthAt(k - 1) == params.strengthAt(last)) --k;
+    return last - k + 1;
 }
 
 }  // namespace
@@ -59,12 +69,15 @@ Expected<std::unique_ptr<Solver>> makeSolver(const std::string& name, const Solv
             if (!cnn) return fail(std::move(cnn).error());
             denoiser = std::move(*cnn);
         }
-        if (params.cycleViews) {
-            denoiser = std::make_unique<ViewCyclingDenoiser>(std::move(denoiser));
-        }
         SolverParams scheduled = params;
         if (scheduled.sigmaSchedule.empty()) {
             scheduled.sigmaSchedule = ffdnetSchedule(params.iterations, params.sigmaScale);
+        }
+        if (params.cycleViews) {
+            denoiser = std::make_unique<ViewCyclingDenoiser>(std::move(denoiser));
+            // The last estimate carries one view's artefacts; the mean over a cycle of views
+            // at the final σ carries all eight, averaged (the ensemble's last step, for free).
+            scheduled.averageLast = std::min(kDihedralViews, finalStageIterations(scheduled));
         }
         solver = std::make_unique<AdmmSolver>(name, scheduled, std::move(denoiser));
     } else {

@@ -339,6 +339,7 @@ TEST(PnpFfdnet, SigmaScaleMultipliesTheDefaultSchedule) {
                     .setSigmaSchedule({100.0 / 255, 100.0 / 255, 50.0 / 255, 50.0 / 255,
                                        24.0 / 255, 24.0 / 255, 12.0 / 255, 12.0 / 255})
                     .hasValue());
+    written.averageLast = 2;  // the final stage's 2 iterations, as pnp-ffdnet averages them
     const MeasuredScene s = measuredCameraScene();
     const Cube byScale = solveWithModel("pnp-ffdnet", scaled, s.op, s.y);
     EXPECT_LE(maxAbsDifference(byScale, solveWith("pnp-admm", written, s.op, s.y, cyclingModel())),
@@ -347,8 +348,9 @@ TEST(PnpFfdnet, SigmaScaleMultipliesTheDefaultSchedule) {
 }
 
 // pnp-ffdnet cycles its model through the dihedral views: it is pnp-admm with the model in a
-// ViewCyclingDenoiser, each solve restarts the cycle (a second solve repeats the first), and
-// cycle_views = 0 is pnp-admm with the bare model.
+// ViewCyclingDenoiser, averaging its final stage's estimates; each solve restarts the cycle (a
+// second solve repeats the first), and cycle_views = 0 is pnp-admm with the bare model and no
+// average.
 TEST(PnpFfdnet, CyclesTheModelsViewsAndRestartsTheCycleEachSolve) {
     SolverParams params;
     params.iterations = 6;
@@ -363,7 +365,9 @@ TEST(PnpFfdnet, CyclesTheModelsViewsAndRestartsTheCycleEachSolve) {
     ASSERT_TRUE((*solver)->solve(s.op, s.y, first).hasValue());
     ASSERT_TRUE((*solver)->solve(s.op, s.y, second).hasValue());
     EXPECT_EQ(maxAbsDifference(first, second), 0.0);
-    EXPECT_LE(maxAbsDifference(first, solveWith("pnp-admm", params, s.op, s.y, cyclingModel())),
+    SolverParams averaged = params;
+    averaged.averageLast = 4;  // the final stage (σ 12/255) is 4 iterations, under one cycle
+    EXPECT_LE(maxAbsDifference(first, solveWith("pnp-admm", averaged, s.op, s.y, cyclingModel())),
               1e-6);
 
     SolverParams fixed = params;
@@ -371,6 +375,26 @@ TEST(PnpFfdnet, CyclesTheModelsViewsAndRestartsTheCycleEachSolve) {
     const Cube oneView = solveWithModel("pnp-ffdnet", fixed, s.op, s.y);
     EXPECT_LE(maxAbsDifference(oneView, solveWithModel("pnp-admm", params, s.op, s.y)), 1e-6);
     EXPECT_GT(maxAbsDifference(oneView, first), 1e-3);
+}
+
+// A final stage longer than a cycle of views: pnp-ffdnet averages the last 8 estimates, one
+// per view, not the whole stage.
+TEST(PnpFfdnet, AveragesOneCycleOfViewsOfALongFinalStage) {
+    SolverParams params;
+    params.iterations = 10;
+    params.normalize = false;
+    params.nonnegative = false;
+    ASSERT_TRUE(params.setSigmaSchedule({50.0 / 255, 12.0 / 255}).hasValue());
+    const MeasuredScene s = measuredCameraScene();
+    const Cube ffdnet = solveWithModel("pnp-ffdnet", params, s.op, s.y);
+    SolverParams oneCycle = params;
+    oneCycle.averageLast = kDihedralViews;
+    EXPECT_LE(maxAbsDifference(ffdnet, solveWith("pnp-admm", oneCycle, s.op, s.y, cyclingModel())),
+              1e-6);
+    SolverParams wholeStage = params;
+    wholeStage.averageLast = 9;
+    EXPECT_GT(maxAbsDifference(ffdnet, solveWith("pnp-admm", wholeStage, s.op, s.y, cyclingModel())),
+              1e-4);
 }
 
 TEST(PnpFfdnet, SigmaScaleMustBePositive) {

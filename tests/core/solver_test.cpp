@@ -150,6 +150,75 @@ TEST(Solver, PnpFollowsTheSigmaSchedule) {
     EXPECT_EQ(seen->strengths, (std::vector<float>{0.5f, 0.25f, 0.125f, 0.125f, 0.125f}));
 }
 
+// averageLast = 4 returns the mean of the estimates after iterations 7–10, each of which is
+// what a solve of that many iterations returns (the schedule does not depend on the count).
+TEST(Solver, AveragingTheLastEstimatesGivesTheMeanOfShorterSolves) {
+    Scene s = makeScene(24, 6);
+    for (const std::string name : {"pnp-gap", "pnp-admm"}) {
+        SolverParams p;
+        ASSERT_TRUE(p.setSigmaSchedule({0.4, 0.2, 0.1}));
+        Cube expected;
+        constexpr int kLast = 4;
+        for (int iterations = 10 - kLast + 1; iterations <= 10; ++iterations) {
+            p.iterations = iterations;
+            Cube x;
+            ASSERT_TRUE((*makeSolver(name, p))->solve(s.op, s.y, x));
+            if (expected.size() == 0) expected = Cube(x.shape());
+            for (std::size_t k = 0; k < x.size(); ++k) expected.data()[k] += x.data()[k] / kLast;
+        }
+        p.averageLast = kLast;
+        Cube averaged;
+        auto report = (*makeSolver(name, p))->solve(s.op, s.y, averaged);
+        ASSERT_TRUE(report);
+        double worst = 0, spread = 0;
+        Cube last;
+        p.averageLast = 0;
+        ASSERT_TRUE((*makeSolver(name, p))->solve(s.op, s.y, last));
+        for (std::size_t k = 0; k < averaged.size(); ++k) {
+            worst = std::max(worst, double(std::fabs(averaged.data()[k] - expected.data()[k])));
+            spread = std::max(spread, double(std::fabs(last.data()[k] - expected.data()[k])));
+        }
+        EXPECT_LE(worst, 1e-5) << name;
+        EXPECT_GT(spread, 1e-3) << name << ": the last estimates are too alike to tell";
+
+        // The reported residual is the returned (averaged) estimate's.
+        Image ax = s.op.makeMeasurement();
+        s.op.forward(averaged, ax);
+        double r2 = 0, y2 = 0;
+        for (std::size_t k = 0; k < ax.size(); ++k) {
+            r2 += double(s.y.data()[k] - ax.data()[k]) * (s.y.data()[k] - ax.data()[k]);
+            y2 += double(s.y.data()[k]) * s.y.data()[k];
+        }
+        EXPECT_NEAR(report->residual, std::sqrt(r2 / y2), 1e-5) << name;
+    }
+}
+
+// A solve stopped inside the window keeps its last estimate: a mean of part of the window
+// would be a different estimator for each stopping point.
+TEST(Solver, ACancelledSolveIsNotAveraged) {
+    Scene s = makeScene(24, 6);
+    SolverParams p;
+    p.iterations = 10;
+    p.averageLast = 4;
+    std::stop_source source;
+    SolveControl control;
+    control.stop = source.get_token();
+    control.progress = [&](const Progress& pr) {
+        if (pr.iteration == 8) source.request_stop();
+    };
+    Cube stopped;
+    auto report = (*makeSolver("pnp-admm", p))->solve(s.op, s.y, stopped, control);
+    ASSERT_TRUE(report);
+    ASSERT_EQ(report->status, SolveStatus::kCancelled);
+    ASSERT_EQ(report->iterations, 8);
+    SolverParams eight = p;
+    eight.iterations = 8;
+    eight.averageLast = 0;
+    Cube plain;
+    ASSERT_TRUE((*makeSolver("pnp-admm", eight))->solve(s.op, s.y, plain));
+    for (std::size_t k = 0; k < plain.size(); ++k) ASSERT_EQ(stopped.data()[k], plain.data()[k]);
+}
+
 TEST(Solver, AdmmWithIdentityDenoiserConvergesToTheData) {
     Scene s = makeScene(16, 4);
     SolverParams p;
@@ -207,6 +276,11 @@ TEST(Solver, BadInputIsAnError) {
     ASSERT_FALSE(unknownParam);
     EXPECT_NE(unknownParam.error().message.find("gamma"), std::string::npos);
     EXPECT_FALSE(bad.setSigmaSchedule({0.1, std::nan("")}));
+    SolverParams negativeWindow;
+    negativeWindow.averageLast = -1;
+    auto window = makeSolver("pnp-admm", negativeWindow);
+    ASSERT_FALSE(window);
+    EXPECT_NE(window.error().describe().find("average_last"), std::string::npos);
 }
 
 TEST(Solver, SciGeometryRunsThroughTheSameSolvers) {

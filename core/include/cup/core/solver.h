@@ -43,8 +43,12 @@ struct SolverParams {
     // (the SCI benchmark) wants 1; light springs, smooth fields of 32 overlapping frames, want a
     // stronger prior that grows as the shot dims: lightSpringSigmaScale (light_spring_prior.h).
     double sigmaScale = 1.0;
-    // pnp-ffdnet denoises call k in the k-th dihedral view (ViewCyclingDenoiser).
+    // pnp-ffdnet denoises call k in the k-th dihedral view (ViewCyclingDenoiser) and returns
+    // the mean of its estimates over the last cycle of views in its final σ stage.
     bool cycleViews = true;
+    // A completed solve returns the mean of its last `averageLast` estimates (0 or 1: the last
+    // one). Not an API parameter: pnp-ffdnet sets it with `cycle_views`.
+    int averageLast = 0;
 
     // Sets a parameter by its API name (`iterations`, `rho`, `lambda`, `tv_weight`,
     // `tv_iterations`, `tv3d`, `accelerate`, `nonnegative`, `normalize`, `normalized_init`,
@@ -96,8 +100,9 @@ std::vector<std::string> solverNames();
 // Builds a solver by name. `pnp-gap` and `pnp-admm` use `denoiser` (TV with the params'
 // settings if null) with the σ schedule; the TV solvers ignore it. `pnp-ffdnet` is PnP-ADMM
 // with the learned denoiser (cnn_denoiser.h; `denoiser` overrides the default model) and, when
-// the params give no σ schedule, PnP-SCI's 50/25/12/6 (of 255) in four equal stages; a missing
-// model is an Error naming the file.
+// the params give no σ schedule, PnP-SCI's 50/25/12/6 (of 255) in four equal stages; with
+// `cycleViews` its model cycles through the dihedral views and the result is the mean of the
+// last cycle (at most) of the final stage. A missing model is an Error naming the file.
 Expected<std::unique_ptr<Solver>> makeSolver(const std::string& name, const SolverParams& params,
                                              std::unique_ptr<Denoiser> denoiser = nullptr);
 
