@@ -20,6 +20,7 @@ option(CUP_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(CUP_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 option(CUP_BUILD_TESTS "Build the test suite" ON)
 option(CUP_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(CUP_UNITY_TESTS "Compile each test executable's files in batches (unity build)" ON)
 
 include(cmake/warnings.cmake)
 include(cmake/dependencies.cmake)

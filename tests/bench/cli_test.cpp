@@ -10,6 +10,7 @@
 #include "test_paths.h"
 
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 // ---- cup-bench sci: the public video-SCI benchmark --------------------------------------------
 
@@ -95,4 +96,5 @@ TEST(CupBenchCli, SciRejectsMoreSnapshotsThanTheFileHas) {
 
 // ---- end of cup-bench sci ---------------------------------------------------------------------
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace

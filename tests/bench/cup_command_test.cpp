@@ -9,6 +9,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 std::string cupBench() { return binDir() + "/cup-bench"; }
 
@@ -36,5 +37,6 @@ TEST(CupBenchCup, BadInputExitsTwo) {
     }
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

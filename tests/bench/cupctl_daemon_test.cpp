@@ -19,6 +19,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using Json = nlohmann::json;
 namespace fs = std::filesystem;
@@ -635,5 +636,6 @@ TEST(CupctlCommands, EventsFollowsTheStreamUntilItEnds) {
     EXPECT_TRUE(contains(r.err, "the connection to cupd was lost")) << r.err;
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

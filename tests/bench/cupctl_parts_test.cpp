@@ -12,6 +12,7 @@
 
 namespace cup::cupctl {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using nlohmann::json;
 
@@ -102,5 +103,6 @@ TEST(CupctlSummary, NullsAndMissingFieldsReadAsNotAvailable) {
     EXPECT_NE(formatShotTable(json::array()).find("SHOT"), std::string::npos);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::cupctl

@@ -7,6 +7,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 std::string cupctl() { return binDir() + "/cupctl"; }
 
@@ -69,5 +70,6 @@ TEST(CupctlTheory, BadInputExitsTwoWithAMessage) {
     }
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -11,6 +11,7 @@
 #include "test_paths.h"
 
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 std::string cupBench(const std::string& arguments) {
     std::string line = "'";
@@ -77,4 +78,5 @@ TEST(LightSpringMatrix, UnknownCaseIsBadInput) {
     EXPECT_NE(result.output.find("no-such-case"), std::string::npos) << result.output;
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace

@@ -20,6 +20,7 @@
 
 namespace cup::bench {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 namespace fs = std::filesystem;
 
@@ -359,5 +360,6 @@ TEST_F(SciDataset, RunnerMeasurementIsTheMaskedSumOfItsFrames) {
     }
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::bench

@@ -13,6 +13,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 constexpr std::size_t kMaskSize = 128;
 constexpr std::size_t kFrames = 32;  // the sensor is kMaskSize + kFrames − 1 rows tall
@@ -458,5 +459,6 @@ TEST(Calibration, MaskCalibrationRejectsBadInput) {
     EXPECT_EQ(field(calibrateMask(broken, nullptr, psf, s.nominal)), "focus_image");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

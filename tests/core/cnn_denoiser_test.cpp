@@ -26,6 +26,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 constexpr std::size_t kFixtureHeight = 272;
 constexpr std::size_t kFixtureWidth = 264;
@@ -407,5 +408,6 @@ TEST(PnpFfdnet, SigmaScaleMustBePositive) {
     EXPECT_EQ(params.sigmaScale, 1.0);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

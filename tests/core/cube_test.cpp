@@ -7,6 +7,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 TEST(Cube, FrameMajorRowMajorAndAligned) {
     Cube c(3, 4, 5);
@@ -53,5 +54,6 @@ TEST(Cube, FindsNonFiniteValues) {
     EXPECT_EQ(bad, 7u);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

@@ -4,6 +4,7 @@
 
 namespace cup {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 Expected<int> half(int v) {
     if (v % 2 != 0) return Error::invalidParams("v", "an even number", std::int64_t{v});
@@ -57,5 +58,6 @@ TEST(Error, NonFiniteValuesPrintReadably) {
     EXPECT_EQ(toString(ErrorValue{-std::numeric_limits<double>::infinity()}), "-Inf");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup

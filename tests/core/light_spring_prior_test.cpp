@@ -7,6 +7,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 constexpr ModelFitNoise kCamera{0.5, 1.5, 3.0};  // ADU/e⁻, F, e⁻ rms
 
@@ -66,5 +67,6 @@ TEST(LightSpringSigmaScale, RisesLogLinearlyFromTheBrightToTheDimShotScale) {
     EXPECT_EQ(lightSpringSigmaScale(std::nan("")), kBrightShotSigmaScale);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

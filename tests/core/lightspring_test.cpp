@@ -8,6 +8,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using units::fsToSeconds;
 using units::psToSeconds;
@@ -161,5 +162,6 @@ TEST(LightSpring, EnvelopeHasFwhmTau) {
     EXPECT_NEAR(e[2] / e[1], 0.5, 1e-6);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

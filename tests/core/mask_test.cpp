@@ -4,6 +4,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 TEST(Mask, SplitMix64MatchesPublishedSequence) {
     // Reference values of splitmix64 from seed 0 (Vigna's splitmix64.c): the mask depends only
@@ -47,5 +48,6 @@ TEST(Mask, BadFillIsRejected) {
     EXPECT_FALSE(randomBinaryMask(0, 8, 1));
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

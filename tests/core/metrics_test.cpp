@@ -15,6 +15,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 // A deterministic textured frame in [0, 1].
 std::vector<float> texture(std::size_t height, std::size_t width, double phase) {
@@ -89,7 +90,7 @@ TEST(Metrics, PsnrRejectsBadInput) {
     const auto expectInvalid = [](const Expected<double>& result, const std::string& field) {
         ASSERT_FALSE(result);
         EXPECT_EQ(result.error().code, ErrorCode::kInvalidParams);
-        EXPECT_EQ(toString(result.error().data.at("field")), field) << result.error().describe();
+        EXPECT_EQ(cup::toString(result.error().data.at("field")), field) << result.error().describe();
     };
     expectInvalid(psnr(a.data(), b.data(), 0, 1.0), "count");
     expectInvalid(psnr(a.data(), b.data(), a.size(), 0.0), "peak");
@@ -178,7 +179,7 @@ TEST(Metrics, SsimRejectsBadInput) {
     const auto expectInvalid = [](const Expected<double>& result, const std::string& field) {
         ASSERT_FALSE(result);
         EXPECT_EQ(result.error().code, ErrorCode::kInvalidParams);
-        EXPECT_EQ(toString(result.error().data.at("field")), field) << result.error().describe();
+        EXPECT_EQ(cup::toString(result.error().data.at("field")), field) << result.error().describe();
     };
     expectInvalid(ssim(a.data(), b.data(), 6, 10, 1.0), "height");  // smaller than the window
     expectInvalid(ssim(a.data(), b.data(), 10, 6, 1.0), "width");
@@ -189,5 +190,6 @@ TEST(Metrics, SsimRejectsBadInput) {
     expectInvalid(meanFrameSsim(Cube(), Cube(), 1.0), "reference");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

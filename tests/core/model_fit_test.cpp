@@ -20,6 +20,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using units::fsToSeconds;
 using units::psToSeconds;
@@ -544,7 +545,7 @@ TEST(ModelFit, BadInputIsAnErrorThatNamesTheValue) {
         EXPECT_FALSE(r);
         if (r) return std::string();
         EXPECT_EQ(r.error().code, ErrorCode::kInvalidParams);
-        return toString(r.error().data.at("field"));
+        return cup::toString(r.error().data.at("field"));
     };
     EXPECT_EQ(field(fitLightSpring(fitInput(lab, Image(lab.size, lab.size), mask))), "measurement");
     Image nan = frame;
@@ -590,5 +591,6 @@ TEST(ModelFit, SlowFullSizeTiming) {
     EXPECT_LT(std::abs((r->omega - theory) / theory), 0.01);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

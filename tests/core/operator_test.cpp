@@ -9,6 +9,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 void fillRandom(float* p, std::size_t n, unsigned seed) {
     std::mt19937 g(seed);
@@ -171,5 +172,6 @@ TEST(CupOperator, SameSeedSameMeasurement) {
     for (std::size_t k = 0; k < ya.size(); ++k) ASSERT_EQ(ya.data()[k], yb.data()[k]);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

@@ -15,6 +15,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 constexpr double kFrameInterval = 2e-12;
 constexpr std::size_t kSize = 128;
@@ -439,5 +440,6 @@ TEST(RotationAnalysis, ReferenceOrientationIsTheAbsolutePetalAxis) {
     EXPECT_NEAR(m.referenceOrientation, phi0 / 6, 1e-4);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

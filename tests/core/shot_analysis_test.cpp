@@ -18,6 +18,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using units::fsToSeconds;
 using units::psToSeconds;
@@ -296,7 +297,7 @@ TEST(ShotAnalysis, BadInputIsAnErrorThatNamesTheValue) {
     auto field = [](const Expected<ShotAnalysis>& r) {
         if (r) return std::string("(no error)");
         auto it = r.error().data.find("field");
-        return it == r.error().data.end() ? std::string("(no field)") : toString(it->second);
+        return it == r.error().data.end() ? std::string("(no field)") : cup::toString(it->second);
     };
     ShotAnalysisInput in = inputFor(shot);
     in.measurement = nullptr;
@@ -316,5 +317,6 @@ TEST(ShotAnalysis, BadInputIsAnErrorThatNamesTheValue) {
     EXPECT_EQ(field(analyzeShot(in)), "frame_interval");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

@@ -14,6 +14,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 // A denoiser that changes nothing: isolates the solvers' data-consistency steps.
 class IdentityDenoiser final : public Denoiser {
@@ -310,5 +311,6 @@ TEST(Solver, SciGeometryRunsThroughTheSameSolvers) {
     EXPECT_GT(*meanFramePsnr(truth, x, 1.0), 28.0);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

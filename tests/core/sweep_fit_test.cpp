@@ -12,6 +12,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 std::vector<double> delaysAcross(double from, double to, int count) {
     std::vector<double> d;
@@ -50,7 +51,7 @@ ClosedForm closedForm(const SweepFitInput& in) {
 std::string fieldOf(const Expected<SweepFit>& r) {
     if (r) return "(no error)";
     const auto it = r.error().data.find("field");
-    return it == r.error().data.end() ? "(no field)" : toString(it->second);
+    return it == r.error().data.end() ? "(no field)" : cup::toString(it->second);
 }
 
 TEST(SweepFit, ExactLineGivesExactValues) {
@@ -306,5 +307,6 @@ TEST(SweepFit, BadInputNamesTheField) {
     EXPECT_TRUE(fitSweep(good));
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

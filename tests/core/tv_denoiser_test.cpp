@@ -21,6 +21,7 @@
 #include "test_paths.h"
 
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using cup::ErrorCode;
 using cup::core::Cube;
@@ -380,4 +381,5 @@ TEST(TvDenoiser, RejectsBadOptionsAndEmptyCube) {
     EXPECT_EQ(c.error().code, ErrorCode::kInvalidParams);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace

@@ -8,6 +8,7 @@
 
 namespace cup::core {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 // Distinct values everywhere, so any misplaced pixel shows.
 Cube numbered(std::size_t frames, std::size_t h, std::size_t w) {
@@ -135,5 +136,6 @@ TEST(ViewCyclingDenoiser, StartSolveRestartsAtTheIdentityAndReachesTheInnerDenoi
     EXPECT_EQ(starts, 1);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::core

@@ -10,6 +10,7 @@
 
 namespace cup::daemon {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 std::vector<std::uint8_t> bytesOf(const std::string& s) { return {s.begin(), s.end()}; }
 
@@ -186,5 +187,6 @@ TEST(EncodedArray, HasTheApiFields) {
     EXPECT_EQ(j["data"], "Zm9vYmFy");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon

@@ -9,6 +9,7 @@
 
 namespace cup::daemon {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using std::chrono::seconds;
 
@@ -92,5 +93,6 @@ TEST(JobRunner, TheRunnerIsIdleWhenTheDoneCallbackRuns) {
     EXPECT_EQ((*finished)["state"], "done");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon

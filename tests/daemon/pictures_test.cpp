@@ -29,6 +29,7 @@
 
 namespace cup::daemon::pictures {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using Json = nlohmann::json;
 
@@ -499,5 +500,6 @@ TEST(Pictures, DrawingCostOfADefaultShot) {
     }
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon::pictures

@@ -22,6 +22,7 @@
 
 namespace cup::daemon {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 namespace fs = std::filesystem;
 using test::formulaShot;
@@ -563,5 +564,6 @@ TEST(ShotStore, TheDefaultShotRoundTripsSyncedAndCompressesItsArrays) {
     EXPECT_LT(bytes, arrays);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon

@@ -10,6 +10,7 @@
 
 namespace cup::daemon::storage {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using namespace std::chrono_literals;
 
@@ -128,5 +129,6 @@ TEST(ShotId, AFullSecondRunsAhead) {
     EXPECT_EQ(ids.next(at(t)), "20261213-120103-0001");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon::storage

@@ -13,6 +13,7 @@
 
 namespace cup::daemon::sweep {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 SweepLimits limits(std::size_t maxPoints = 1000) {
     SweepLimits l;
@@ -149,5 +150,6 @@ TEST(SweepPlan, AliasingLimitIsHalfTheSymmetryAnglePerFrame) {
     EXPECT_NEAR(aliasingLimitFs(fast.source, 1e-12), 2 * aliasingLimitFs(fast.source, 2e-12), 1e-6);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon::sweep

@@ -11,6 +11,7 @@
 
 namespace cup::daemon::sweep {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 SweepRecord sample() {
     SweepRecord r;
@@ -105,5 +106,6 @@ TEST(SweepRecord, NotARecordIsRefusedWithItsName) {
     EXPECT_EQ(std::get<std::string>(r.error().data.at("field")), "rec.points");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon::sweep

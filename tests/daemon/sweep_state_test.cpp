@@ -8,6 +8,7 @@
 
 namespace cup::daemon::sweep {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using Kind = Decision::Kind;
 constexpr SweepState kAllStates[] = {SweepState::kRunning, SweepState::kPaused,
@@ -118,5 +119,6 @@ TEST(SweepState, NamesRoundTrip) {
     EXPECT_FALSE(isFinal(SweepState::kInterrupted));
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon::sweep

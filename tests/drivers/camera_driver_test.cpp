@@ -8,6 +8,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using drivers::CameraSettings;
 using drivers::DeviceState;
@@ -239,5 +240,6 @@ TEST_F(CameraTest, ExternalTriggerWaitsAndTimesOutWithoutOne) {
     EXPECT_LT(elapsed, 300 + 400);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -7,6 +7,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using drivers::CameraSettings;
 using drivers::DeviceState;
@@ -159,5 +160,6 @@ TEST_F(CameraTest, ControlLostRaisesTheFaultWithoutACall) {
     ASSERT_TRUE(camera->acquireOne(2000ms));
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

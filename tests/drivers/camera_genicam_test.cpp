@@ -12,6 +12,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 std::string readFile(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
@@ -103,5 +104,6 @@ TEST(CameraXml, KeepsEveryStockFeatureAndAddsTheStreakBlock) {
     }
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -13,6 +13,7 @@
 
 namespace cup::drivers {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using Json = nlohmann::json;
 
@@ -236,5 +237,6 @@ TEST(DeviceConfig, RefusalsNameTheKey) {
     EXPECT_EQ(refused([](Json& d) { d = Json::array(); }), "devices");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::drivers

@@ -13,6 +13,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using drivers::BitPattern;
 using drivers::DeviceState;
@@ -249,5 +250,6 @@ TEST(DmdHidTcp, DestroyingTheServerDropsItsClientAtOnce) {
     EXPECT_EQ(status.error().code, ErrorCode::kDeviceUnavailable) << status.error().message;
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

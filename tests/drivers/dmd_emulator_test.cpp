@@ -10,6 +10,7 @@
 
 namespace cup::sim {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 namespace dlpc900 = drivers::dlpc900;
 using dlpc900::Command;
@@ -301,5 +302,6 @@ TEST_F(Dlpc900EmulatorTest, ErrorCodeReadClearsIt) {
     EXPECT_EQ(*code, Bytes{0});
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::sim

@@ -15,6 +15,7 @@
 
 namespace cup::drivers::dlpc900 {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using Bytes = std::vector<std::uint8_t>;
 
@@ -209,5 +210,6 @@ TEST(Erle, ImageHeaderLayout) {
     EXPECT_EQ(header, expected);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::drivers::dlpc900

@@ -11,6 +11,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using drivers::DeviceState;
 using drivers::Milliseconds;
@@ -180,5 +181,6 @@ TEST(DmdLateReply, IsDroppedByTheSequenceCheck) {
     EXPECT_EQ(link.counters().staleReportsDiscarded, 1u);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -11,6 +11,7 @@
 
 namespace cup::drivers::dlpc900 {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 constexpr auto kCurtainColour = static_cast<Command>(0x1100);
 
@@ -233,5 +234,6 @@ TEST(Dlpc900Framing, NoReplyIsATimeoutAtTheDeadline) {
     EXPECT_EQ(status.error().code, cup::ErrorCode::kTimeout);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::drivers::dlpc900

@@ -14,6 +14,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 TEST(DmdHidapi, NoDeviceIsAClearErrorNamingTheUdevRule) {
     auto transport = drivers::makeHidapiTransport();
@@ -59,5 +60,6 @@ TEST(DmdHidapi, UdevRuleIsShipped) {
     }
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -14,6 +14,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 void report(const char* what, DmdWire wire, const drivers::DmdUploadReport& upload) {
     std::printf("[ upload ] %-28s %-9s %7.3f s  %8zu bytes  %6zu BMP loads  %6zu reports  "
@@ -51,5 +52,6 @@ TEST_P(DmdUploadTime, FullArrayRandomPattern) {
 INSTANTIATE_TEST_SUITE_P(Dmd, DmdUploadTime, ::testing::Values(DmdWire::kInProcess, DmdWire::kHidTcp),
                          wireName);
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -16,6 +16,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using drivers::DeviceState;
 using drivers::StreakMode;
@@ -230,5 +231,6 @@ TEST_F(RemoteExTest, NothingListeningIsUnavailable) {
     EXPECT_EQ(unit->state(), DeviceState::kDisconnected);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -6,6 +6,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 namespace rx = drivers::remoteex;
 
@@ -70,5 +71,6 @@ TEST(RemoteExProtocol, WritesTimeRangesLikeTheUnit) {
     EXPECT_FALSE(rx::parseTimeRange("5 parsecs"));
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -11,6 +11,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using drivers::DeviceState;
 using drivers::StageSettings;
@@ -317,5 +318,6 @@ TEST_F(StageDriver, WordOrderAndScaleHoldOverTheWire) {
     EXPECT_EQ(velocity[1], 0x000C);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

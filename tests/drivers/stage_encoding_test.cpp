@@ -13,6 +13,7 @@
 
 namespace cup::drivers {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using Pair = std::array<std::uint16_t, 2>;
 
@@ -123,5 +124,6 @@ TEST(StageRegisterMap, OverlapIsAConfigurationErrorNamingTheEntry) {
               "register_map.target_position");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::drivers

@@ -9,6 +9,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using drivers::DeviceState;
 using sim::StageFaultKind;
@@ -165,5 +166,6 @@ TEST_F(StageFaults, ReconnectWaitsOutALateReplyButNoLongerThanTheResponseTimeout
     EXPECT_LT(elapsedSince(start), kResponseTimeout + 300ms);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -13,6 +13,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 bool haveMbpoll() { return runCommand("command -v mbpoll").exitCode == 0; }
 
@@ -72,5 +73,6 @@ TEST_F(StageMbpoll, WriteIsTakenAndAnOutOfRangeWriteGetsAnException) {
     EXPECT_DOUBLE_EQ(sim_->truth().inPositionWindowUm, 0.05);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

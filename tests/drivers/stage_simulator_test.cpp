@@ -10,6 +10,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using sim::StageFaultKind;
 
@@ -146,5 +147,6 @@ TEST_F(StageSimulator, StopsItsThreadAndClosesConnectionsWithItsOwner) {
     EXPECT_FALSE(late.connected());
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -10,6 +10,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 class StageTiming : public StageFixture {
 protected:
@@ -44,5 +45,6 @@ TEST_F(StageTiming, MoveAndSettleTimeOfTypicalMoves) {
     }
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

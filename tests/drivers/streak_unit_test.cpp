@@ -7,6 +7,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using drivers::DeviceState;
 using drivers::Shutter;
@@ -169,5 +170,6 @@ TEST_F(StreakUnitTest, ReconnectReappliesEverySettingToARestartedUnit) {
     EXPECT_TRUE(truth.shutterOpen);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -12,6 +12,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using client::Json;
 using client::RpcClient;
@@ -94,5 +95,6 @@ TEST_F(Access, BadConfigNamesTheKey) {
     EXPECT_NE(badNet.output().find("access.trusted[0]"), std::string::npos) << badNet.output();
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -8,6 +8,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 class Devices : public LabDaemonTest {
 protected:
@@ -173,5 +174,6 @@ TEST(MissingDevice, TheDaemonStartsAndNamesTheDevice) {
     EXPECT_EQ(methods->dump().find("sim.inject_fault"), std::string::npos) << "sim.* only in the simulated lab";
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

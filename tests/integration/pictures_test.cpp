@@ -12,6 +12,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 // RFC 4648 base64, written here so that the test does not lean on the daemon's own decoder.
 std::vector<std::uint8_t> fromBase64(const std::string& text) {
@@ -127,5 +128,6 @@ TEST_F(Pictures, ShotWithoutReconstructionNamesThePicturesItLacks) {
     EXPECT_EQ(unknown.error().code, ErrorCode::kNotFound);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -11,6 +11,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using client::Json;
 using client::RpcClient;
@@ -175,5 +176,6 @@ TEST_F(Protocol, EventsSubscribeReturnsTopicsAndASnapshot) {
     EXPECT_EQ((*unsub)["topics"], Json::parse(R"(["shot.done"])"));
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -18,6 +18,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 // Ω from theory, computed here from eqs. 5-7 through core (independent of the daemon's path).
 double theoryOmega(int l1, int l2, double delayFs, double tauPs = 40, double tau0Fs = 48) {
@@ -396,5 +397,6 @@ TEST_F(DimShotPrior, PnpFfdnetTakesTheDimShotScale) {
     EXPECT_DOUBLE_EQ(r["sigma_scale"].get<double>(), core::kDimShotSigmaScale);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -18,6 +18,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using Clock = std::chrono::steady_clock;
 
@@ -525,5 +526,6 @@ TEST_F(SweepAccuracy, SlowTimeZeroWithinHalfAFemtosecondAndSetZeroTakesItOut) {
     EXPECT_TRUE(get(again)["plot"].is_string());
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

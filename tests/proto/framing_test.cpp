@@ -4,6 +4,7 @@
 
 namespace cup::proto {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 TEST(LineFramer, SplitsLinesAcrossArbitraryChunks) {
     LineFramer f;
@@ -52,5 +53,6 @@ TEST(LineFramer, ManyLinesDoNotGrowTheBuffer) {
     EXPECT_EQ(f.buffered(), 0u);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::proto

@@ -4,6 +4,7 @@
 
 namespace cup::proto {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 TEST(JsonRpc, ParsesARequestWithEachIdType) {
     for (const std::string id : {"1", "\"abc\"", "null", "2.5"}) {
@@ -125,5 +126,6 @@ TEST(JsonRpc, NestingUpToTheLimitIsAccepted) {
     EXPECT_EQ((*rejected.errorResponse)["error"]["code"], -32600);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::proto

@@ -9,6 +9,7 @@
 
 namespace cup::proto {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 MethodSpec moveSpec() {
     return {"stage.move",
@@ -134,5 +135,6 @@ TEST(MethodTable, OpenRpcDocumentIsValidAgainstTheMetaSchema) {
     EXPECT_NE(r.output.find("valid"), std::string::npos) << r.output;
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::proto

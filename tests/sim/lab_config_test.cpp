@@ -10,6 +10,7 @@
 
 namespace cup::sim {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using Json = nlohmann::json;
 
@@ -129,5 +130,6 @@ TEST(SimLabConfigJson, RefusalsNameTheKey) {
               "sim.stage.zero_position_um");
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::sim

@@ -5,6 +5,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 constexpr int kTimeoutMs = 400;
 
@@ -163,5 +164,6 @@ TEST_F(SimLabFaultTest, UnsupportedFaultsNameWhatTheDeviceSupports) {
     EXPECT_TRUE(lab_->activeFaults().empty());
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

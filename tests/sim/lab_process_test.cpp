@@ -18,6 +18,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using namespace std::chrono_literals;
 using Json = nlohmann::json;
@@ -136,5 +137,6 @@ TEST_F(CupdSimProcess, ABadConfigIsBadInputNamingTheKey) {
     EXPECT_NE(mismatch.output().find("cup.width"), std::string::npos) << mismatch.output();
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

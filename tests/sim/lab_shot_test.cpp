@@ -18,6 +18,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 constexpr double kDelayFs = 30;
 constexpr std::uint64_t kMaskSeed = 1;
@@ -189,5 +190,6 @@ TEST_F(SimulatedShot, SlowOmegaMeasuredThroughAravisIsWithinOnePercentOfTheory) 
     EXPECT_LT(std::abs(analysed->omegaDegPerPs - theoryOmega), 0.01 * std::abs(theoryOmega));
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

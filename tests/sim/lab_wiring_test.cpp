@@ -14,6 +14,7 @@
 
 namespace cup::test {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 bool sameImage(const core::Image& a, const core::Image& b) {
     if (a.height() != b.height() || a.width() != b.width()) return false;
@@ -194,5 +195,6 @@ TEST_F(SimLabTest, ConfigureSourceKeepsMaskStreakDelayAndShotCounter) {
     EXPECT_EQ(lab_->truth()["source"]["l2"], -2);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::test

@@ -13,6 +13,7 @@
 
 namespace cup::sim {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using test::makeWorld;
 
@@ -116,5 +117,6 @@ TEST(World, StartsWithTheDocumentedStreakSettings) {
     EXPECT_NEAR(world.frameInterval(), units::psToSeconds(6), 1e-24);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::sim

@@ -14,6 +14,7 @@
 
 namespace cup::sim {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using test::makeWorld;
 using test::Moments;
@@ -173,5 +174,6 @@ TEST(World, McpGainScalesTheSignalExponentially) {
     EXPECT_FALSE(world.setStreak(bad));
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::sim

@@ -15,6 +15,7 @@
 
 namespace cup::sim {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using test::makeWorld;
 using test::quietConfig;
@@ -203,5 +204,6 @@ TEST(World, EllipticityStretchesTheBeamAlongItsAxis) {
     }
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::sim

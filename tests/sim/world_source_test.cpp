@@ -18,6 +18,7 @@
 
 namespace cup::sim {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using test::makeWorld;
 using test::renderShot;
@@ -233,5 +234,6 @@ TEST(World, UnequalArmsAndOffsetCentreChangeTheImage) {
     EXPECT_GT(difference, 100.0);
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::sim

@@ -13,6 +13,7 @@
 
 namespace cup::sim {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using test::makeWorld;
 using test::quietConfig;
@@ -166,5 +167,6 @@ TEST(World, FocusModeLightSpringCarriesTheWholePulse) {
     }
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::sim

@@ -19,6 +19,7 @@
 
 namespace cup::sim {
 namespace {
+namespace CUP_TEST_FILE_SCOPE {
 
 using test::makeWorld;
 using test::renderShot;
@@ -163,5 +164,6 @@ TEST(World, DifferentSeedsGiveDifferentNoiseAndFixedPattern) {
     EXPECT_EQ(patternDiffers, a.fixedPattern().size());
 }
 
+}  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::sim
