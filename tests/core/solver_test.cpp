@@ -48,6 +48,16 @@ Scene makeScene(std::size_t size = 48, std::size_t frames = 12) {
     return {std::move(truth), std::move(*op), std::move(y)};
 }
 
+// A control that asks `source` to stop once `iterations` iterations are done.
+SolveControl stopAfter(std::stop_source& source, int iterations) {
+    SolveControl control;
+    control.stop = source.get_token();
+    control.progress = [&source, iterations](const Progress& pr) {
+        if (pr.iteration == iterations) source.request_stop();
+    };
+    return control;
+}
+
 TEST(Solver, OneGapStepWithIdentityDenoiserIsTheExactProjection) {
     Scene s = makeScene(16, 5);
     SolverParams p;
@@ -125,13 +135,8 @@ TEST(Solver, StopTokenCancelsWithinOneIteration) {
     auto solver = makeSolver("gap-tv", p);
     ASSERT_TRUE(solver);
     std::stop_source source;
-    SolveControl control;
-    control.stop = source.get_token();
-    control.progress = [&](const Progress& pr) {
-        if (pr.iteration == 3) source.request_stop();
-    };
     Cube x;
-    auto report = (*solver)->solve(s.op, s.y, x, control);
+    auto report = (*solver)->solve(s.op, s.y, x, stopAfter(source, 3));
     ASSERT_TRUE(report);
     EXPECT_EQ(report->status, SolveStatus::kCancelled);
     EXPECT_EQ(report->iterations, 3);
@@ -202,13 +207,8 @@ TEST(Solver, ACancelledSolveIsNotAveraged) {
     p.iterations = 10;
     p.averageLast = 4;
     std::stop_source source;
-    SolveControl control;
-    control.stop = source.get_token();
-    control.progress = [&](const Progress& pr) {
-        if (pr.iteration == 8) source.request_stop();
-    };
     Cube stopped;
-    auto report = (*makeSolver("pnp-admm", p))->solve(s.op, s.y, stopped, control);
+    auto report = (*makeSolver("pnp-admm", p))->solve(s.op, s.y, stopped, stopAfter(source, 8));
     ASSERT_TRUE(report);
     ASSERT_EQ(report->status, SolveStatus::kCancelled);
     ASSERT_EQ(report->iterations, 8);
