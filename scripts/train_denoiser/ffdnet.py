@@ -79,6 +79,27 @@ def fold_bn(model):
     return folded.eval()
 
 
+def from_onnx(path):
+    """The network of an exported model (BN folded into the convs, so none), its depth and width
+    read off the graph; weights matched to layers by the graph's order, not by name."""
+    import onnx
+    import onnx.numpy_helper
+    graph = onnx.load(path).graph
+    weights = {i.name: torch.from_numpy(onnx.numpy_helper.to_array(i).copy()) for i in graph.initializer}
+    convs = [n for n in graph.node if n.op_type in ("Conv", "ConvTranspose")]
+    depth = len(convs) - 2
+    width = weights[convs[1].input[1]].shape[0]
+    model = FFDNet(depth, width, bn=False).eval()
+    targets = [model.unshuffle] + [m for m in model.body if isinstance(m, nn.Conv2d)] + [model.shuffle]
+    assert len(targets) == len(convs)
+    with torch.no_grad():
+        for node, module in zip(convs, targets):
+            module.weight.copy_(weights[node.input[1]])
+            if len(node.input) > 2:
+                module.bias.copy_(weights[node.input[2]])
+    return model
+
+
 def export_onnx(model, path, tile):
     """Static-shape export (OpenCV 4.6 loads only those): inputs 'image' and 'sigma', 1x1xTxT."""
     model = model.eval()

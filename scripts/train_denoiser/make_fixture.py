@@ -14,35 +14,16 @@ import os
 import sys
 
 import numpy as np
-import onnx
-import onnx.numpy_helper
 import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 import data  # noqa: E402
-from ffdnet import FFDNet  # noqa: E402
+from ffdnet import from_onnx  # noqa: E402
 
 H, W = 272, 264
 SIGMA = 20.0 / 255.0
-
-
-def load_onnx_into_torch(path):
-    meta = onnx.load(path)
-    weights = {i.name: torch.from_numpy(onnx.numpy_helper.to_array(i).copy()) for i in meta.graph.initializer}
-    convs = [n for n in meta.graph.node if n.op_type in ("Conv", "ConvTranspose")]
-    depth = len(convs) - 2
-    width = weights[convs[1].input[1]].shape[0]
-    model = FFDNet(depth, width, bn=False).eval()
-    targets = [model.unshuffle] + [m for m in model.body if isinstance(m, torch.nn.Conv2d)] + [model.shuffle]
-    assert len(targets) == len(convs)
-    with torch.no_grad():
-        for node, module in zip(convs, targets):
-            module.weight.copy_(weights[node.input[1]])
-            if len(node.input) > 2:
-                module.bias.copy_(weights[node.input[2]])
-    return model
 
 
 def main():
@@ -50,7 +31,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--model", default=os.path.join(ROOT, "core", "models", "ffdnet-gray.onnx"))
     args = ap.parse_args()
-    model = load_onnx_into_torch(args.model)
+    model = from_onnx(args.model)
     rng = np.random.default_rng(7)
     clean = data.load_gray("camera.png")[100:100 + H, 150:150 + W]
     noisy = np.clip(clean + SIGMA * rng.standard_normal(clean.shape), 0, 1)

@@ -19,7 +19,7 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import data  # noqa: E402
-from ffdnet import FFDNet, export_onnx, fold_bn  # noqa: E402
+from ffdnet import FFDNet, export_onnx, fold_bn, from_onnx  # noqa: E402
 
 
 def psnr(a, b):
@@ -51,6 +51,32 @@ def validate(model, sigmas, seed=1):
     return out
 
 
+def load_exported(path, depth, width):
+    """The net of an exported model, to fine-tune, and the recipe that made it."""
+    model = from_onnx(path)
+    if (model.depth, model.width) != (depth, width):
+        sys.exit("%s has depth %d, width %d: give --depth %d --width %d" %
+                 (path, model.depth, model.width, model.depth, model.width))
+    recipe = {"model": os.path.basename(path)}
+    recipe_path = os.path.splitext(path)[0] + ".json"
+    if os.path.exists(recipe_path):
+        with open(recipe_path) as f:
+            earlier = json.load(f)
+        recipe.update({k: earlier[k] for k in ("command", "seed", "iterations", "training_seconds",
+                                                "optimizer", "validation", "resumed_from")
+                       if k in earlier})
+    return model, recipe
+
+
+def earlier_training_seconds(recipe):
+    """The training time of the runs a resumed model came from, all of them."""
+    total = 0.0
+    while recipe:
+        total += recipe.get("training_seconds", 0.0)
+        recipe = recipe.get("resumed_from")
+    return total
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="core/models")
@@ -73,6 +99,11 @@ def main():
                          "or time runs out first, and training stops there (0 = iterations only)")
     ap.add_argument("--loss", choices=sorted(LOSSES), default="mse",
                     help="l1 was tried: no better at σ ≤ 12/255 and 0.5 dB worse at 25-50")
+    ap.add_argument("--resume", default="",
+                    help="fine-tune an exported .onnx instead of starting afresh. Its BN is folded, "
+                         "so the net trains without BN: give a --lr near the end of the first "
+                         "run's decay (1e-4; the default 1e-3 undoes the first run in 30 steps). "
+                         "The .json beside it goes into the new recipe")
     ap.add_argument("--smoke", action="store_true", help="a one-minute run (ctest)")
     args = ap.parse_args()
     if args.smoke:
@@ -81,7 +112,11 @@ def main():
     torch.manual_seed(args.seed)
     torch.set_num_threads(args.threads)
     source = data.PatchSource(args.seed)
-    model = FFDNet(args.depth, args.width)
+    resumed = None
+    if args.resume:
+        model, resumed = load_exported(args.resume, args.depth, args.width)
+    else:
+        model = FFDNet(args.depth, args.width)
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, args.lr)
     sigma_max = args.sigma_max / 255.0
@@ -160,6 +195,7 @@ def main():
         "low_sigma": {"share": args.low_sigma_share, "range_255": [0, args.low_sigma_max]},
         "optimizer": "Adam lr %g, cosine decay to 1 %%, %s loss" % (args.lr, args.loss),
         "training_seconds": round(train_seconds, 1),
+        "total_training_seconds": round(train_seconds + earlier_training_seconds(resumed), 1),
         "threads": args.threads,
         "torch": torch.__version__,
         "data": {
@@ -177,6 +213,8 @@ def main():
         },
         "validation": {"images": data.VALIDATION, "crop": "top-left 256x256", "psnr_by_sigma_255": val},
     }
+    if resumed:
+        meta["resumed_from"] = resumed
     meta.update(check)
     with open(os.path.join(args.out, args.name + ".json"), "w") as f:
         json.dump(meta, f, indent=2)
