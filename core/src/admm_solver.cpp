@@ -100,7 +100,7 @@ Expected<SolveReport> AdmmSolver::solve(const MeasurementOperator& op, const Ima
         }
         if (control.progress) control.progress({k + 1, params_.iterations, residual});
     }
-    if (report.status == SolveStatus::kCompleted) mean->finish(theta);
+    mean->finish(theta);
     if (report.status == SolveStatus::kCompleted && !detail::isFinite(theta)) {
         report.status = SolveStatus::kDiverged;
     }

@@ -71,7 +71,7 @@ Expected<SolveReport> GapSolver::solve(const MeasurementOperator& op, const Imag
         }
         if (control.progress) control.progress({k + 1, params_.iterations, residual});
     }
-    if (report.status == SolveStatus::kCompleted) mean->finish(x);
+    mean->finish(x);
     if (report.status == SolveStatus::kCompleted && !detail::isFinite(x)) {
         report.status = SolveStatus::kDiverged;
     }

@@ -13,8 +13,9 @@ public:
 
     // The estimate after 0-based iteration `iteration`: summed when it is in the window.
     void add(int iteration, const Cube& x);
-    // x ← the mean, once every iteration of the window was added (a solve cancelled or
-    // diverged before its end keeps its last estimate).
+    // x ← the mean, once every iteration of the window was added: a solve stopped before its
+    // end (cancelled, diverged) keeps its last estimate, since a mean over part of the window
+    // would be a different estimator for every stopping point.
     void finish(Cube& x) const;
 
 private:
