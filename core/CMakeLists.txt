@@ -14,6 +14,7 @@ add_library(cup_core STATIC
     src/denoise/tile_plan.cpp
     src/denoise/model_path.cpp
     src/denoise/view_cycling_denoiser.cpp
+    src/denoise/joint_tv_denoiser.cpp
     src/solver_params.cpp
     src/solver_common.cpp
     src/iterate_mean.cpp

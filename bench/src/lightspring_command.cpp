@@ -58,6 +58,7 @@ int runLightSpring(const LightSpringOptions& o) {
         {"sigma_scale", r.sigmaScale},
         {"relative_noise", r.relativeNoise},
         {"cycle_views", o.cycleViews},
+        {"joint_tv", o.jointTv},
         {"mask", o.calibratedMask ? "calibrated" : "nominal"},
         {"ideal", o.ideal},
         {"seed", o.seed},
@@ -130,6 +131,10 @@ void addLightSpringCommand(CLI::App& app, int* exitCode) {
                     "the shot's relative noise, 4 (bright) to 16 (dim)");
     cmd->add_flag("!--no-cycle-views", o->cycleViews,
                   "pnp-ffdnet: every call in the same view (the baseline of view cycling)");
+    cmd->add_option("--joint-tv", o->jointTv,
+                    "pnp-ffdnet: 3-D TV after each CNN call, weight × σ (default 0, as the "
+                    "daemon: it smooths the rotation)")
+        ->capture_default_str();
     cmd->add_option("--fit-threads", o->fitThreads, "threads of the model fit")
         ->capture_default_str();
     cmd->add_flag("--json", o->json, "print one JSON object");

@@ -206,6 +206,7 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     out.sigmaScale = o.sigmaScale.value_or(core::lightSpringSigmaScale(*relativeNoise));
     CUP_TRY(params.set("sigma_scale", out.sigmaScale));
     params.cycleViews = o.cycleViews;
+    CUP_TRY(params.set("joint_tv", o.jointTv));
     params.init = core::InitialEstimate::kNormalizedAdjoint;
     auto solver = core::makeSolver(o.algorithm, params);
     if (!solver) return fail(std::move(solver).error());

@@ -33,6 +33,7 @@ struct LightSpringOptions {
     // pnp-ffdnet's schedule scale; unset: from the shot's noise (core::lightSpringSigmaScale).
     std::optional<double> sigmaScale;
     bool cycleViews = true;                            // pnp-ffdnet's dihedral view cycling
+    double jointTv = 0.0;  // pnp-ffdnet's 3-D TV after each CNN call (× σ); 0 as in the daemon
     int calibrationFrames = 8;
     int fitThreads = 2;
     bool json = false;

@@ -36,6 +36,7 @@ constexpr double kDataRange = 1.0;
 struct SciOptions {
     std::string dataDir = "../shared/data/sci-benchmark";
     std::string scene;
+    std::string file;  // a .mat in the benchmark's layout instead of a named scene
     std::string algorithm = "gap-tv";
     int iterations = 40;
     int snapshots = 0;  // read only when given on the command line
@@ -44,6 +45,10 @@ struct SciOptions {
     int tvIterations = 5;
     double sigmaScale = 1.0;  // pnp-ffdnet's schedule scale: natural video keeps 1
     bool cycleViews = true;   // pnp-ffdnet's dihedral view cycling
+    // pnp-ffdnet's 3-D TV step after each CNN call, × σ (SolverParams::jointTv). Natural video
+    // gains from it; 0.1 was chosen on clips of Debian's videos, not on the benchmark
+    // (scripts/sci_validation_clips.py, README "Learned denoiser").
+    double jointTv = 0.1;
     bool json = false;
 };
 
@@ -64,7 +69,11 @@ std::string joined(const std::vector<std::string>& names) {
 }
 
 Status checkOptions(const SciOptions& o) {
-    if (findSciScene(o.scene) == nullptr) {
+    if (o.scene.empty() == o.file.empty()) {
+        return Error::invalidParams("scene", "a --scene or a --file, not both",
+                                    o.scene.empty() ? "neither" : "both");
+    }
+    if (!o.scene.empty() && findSciScene(o.scene) == nullptr) {
         return Error::invalidParams("scene", "one of " + sciSceneNames(), o.scene);
     }
     const std::vector<std::string> algorithms = core::solverNames();
@@ -88,7 +97,12 @@ Status checkOptions(const SciOptions& o) {
                                     "1 to " + std::to_string(kMaxTvIterations) + " iterations",
                                     static_cast<std::int64_t>(o.tvIterations));
     }
+    if (!std::isfinite(o.jointTv) || o.jointTv < 0.0) {
+        return Error::invalidParams("joint_tv", "a finite ratio >= 0 (0: the CNN alone)",
+                                    o.jointTv);
+    }
     std::error_code ec;
+    if (o.scene.empty()) return ok();
     if (!std::filesystem::is_directory(o.dataDir, ec)) {
         return Error::invalidParams("data", "a directory holding the benchmark's .mat files",
                                     o.dataDir + " (no such directory)");
@@ -102,6 +116,7 @@ Expected<core::SolverParams> solverParams(const SciOptions& o) {
     CUP_TRY(params.set("tv_weight", o.tvWeight));
     CUP_TRY(params.set("tv_iterations", o.tvIterations));
     CUP_TRY(params.set("sigma_scale", o.sigmaScale));
+    CUP_TRY(params.set("joint_tv", o.jointTv));
     params.cycleViews = o.cycleViews;
     // The reference's settings: accelerated GAP from x0 = Aᵀy on data / 255, not rescaled,
     // never clamped (clamping at 0 costs 7 dB after 5 iterations on runner).
@@ -122,19 +137,26 @@ core::Cube leadingFrames(const core::Cube& cube, std::size_t frames) {
 
 int runSci(const SciOptions& o) {
     if (auto s = checkOptions(o); !s) return reportBadInput(s.error());
-    const SciSceneInfo& scene = *findSciScene(o.scene);
-    const std::filesystem::path file = std::filesystem::path(o.dataDir) / scene.fileName;
+    std::filesystem::path file = o.file;
+    std::string sceneName = file.stem().string();
+    std::size_t defaultSnapshots = 0;  // all of a file's
+    if (!o.scene.empty()) {
+        const SciSceneInfo& scene = *findSciScene(o.scene);
+        file = std::filesystem::path(o.dataDir) / scene.fileName;
+        sceneName = o.scene;
+        defaultSnapshots = scene.defaultSnapshots;
+    }
     auto dataset = loadSciDataset(file);
     if (!dataset) return reportBadInput(dataset.error());
 
     const std::size_t available = dataset->snapshots();
-    std::size_t snapshots = scene.defaultSnapshots == 0 ? available : scene.defaultSnapshots;
+    std::size_t snapshots = defaultSnapshots == 0 ? available : defaultSnapshots;
     if (o.snapshotsGiven) {
         if (static_cast<std::size_t>(o.snapshots) > available) {
             return reportBadInput(Error::invalidParams("snapshots",
                                                        "1 to " + std::to_string(available) +
                                                            " (the snapshots in " +
-                                                           std::string(scene.fileName) + ")",
+                                                           file.filename().string() + ")",
                                                        static_cast<std::int64_t>(o.snapshots)));
         }
         snapshots = static_cast<std::size_t>(o.snapshots);
@@ -181,7 +203,7 @@ int runSci(const SciOptions& o) {
     const double perSnapshot = seconds / static_cast<double>(snapshots);
     if (o.json) {
         const nlohmann::json out = {
-            {"scene", o.scene},
+            {"scene", sceneName},
             {"algorithm", o.algorithm},
             {"psnr_db", *psnr},  // +inf (a perfect reconstruction) prints as null
             {"ssim", *ssim},
@@ -194,6 +216,7 @@ int runSci(const SciOptions& o) {
             {"tv_iterations", o.tvIterations},
             {"sigma_scale", o.sigmaScale},
             {"cycle_views", o.cycleViews},
+            {"joint_tv", o.algorithm == "pnp-ffdnet" ? o.jointTv : 0.0},
             {"threads", omp_get_max_threads()},
         };
         std::cout << out.dump() << "\n";
@@ -201,7 +224,7 @@ int runSci(const SciOptions& o) {
         std::printf(
             "%s: %s, %zu snapshot(s) of %zu frames, %d iterations: PSNR %.2f dB, SSIM %.4f, "
             "%.3f s (%.3f s per snapshot), %d threads\n",
-            o.scene.c_str(), o.algorithm.c_str(), snapshots, ratio, iterationsDone, *psnr, *ssim,
+            sceneName.c_str(), o.algorithm.c_str(), snapshots, ratio, iterationsDone, *psnr, *ssim,
             seconds, perSnapshot, omp_get_max_threads());
     }
     return kExitOk;
@@ -215,7 +238,12 @@ void addSciCommand(CLI::App& app, int* exitCode) {
         "sci", "Reconstruct a public video-SCI benchmark scene (CACTI, 8 masks per snapshot)");
     cmd->add_option("--data", o->dataDir, "folder with the scenes' .mat files")
         ->capture_default_str();
-    cmd->add_option("--scene", o->scene, sciSceneNames())->required();
+    CLI::Option* scene = cmd->add_option("--scene", o->scene, sciSceneNames());
+    cmd->add_option("--file", o->file,
+                    "a .mat in the benchmark's layout (mask, meas, orig) instead of --scene; "
+                    "all its snapshots unless --snapshots")
+        ->check(CLI::ExistingFile)
+        ->excludes(scene);
     cmd->add_option("--algorithm", o->algorithm, joined(core::solverNames()))
         ->capture_default_str();
     cmd->add_option("--iterations", o->iterations, "solver iterations per snapshot")
@@ -230,6 +258,9 @@ void addSciCommand(CLI::App& app, int* exitCode) {
         ->capture_default_str();
     cmd->add_flag("!--no-cycle-views", o->cycleViews,
                   "pnp-ffdnet: every call in the same view (the baseline of view cycling)");
+    cmd->add_option("--joint-tv", o->jointTv,
+                    "pnp-ffdnet: 3-D TV after each CNN call, weight × σ (0: the CNN alone)")
+        ->capture_default_str();
     cmd->add_flag("--json", o->json, "print one JSON object");
     cmd->callback([o, snapshots, exitCode] {
         o->snapshotsGiven = snapshots->count() > 0;

@@ -32,6 +32,15 @@ Status setPositive(const std::string& name, double value, double hi, double& tar
     return ok();
 }
 
+Status setNonNegative(const std::string& name, double value, double hi, double& target) {
+    if (!std::isfinite(value) || value < 0 || value > hi) {
+        return Error::invalidParams(name, "a number from 0 to " + cup::toString(ErrorValue{hi}),
+                                    value);
+    }
+    target = value;
+    return ok();
+}
+
 Status setBool(const std::string& name, double value, bool& target) {
     if (value != 0.0 && value != 1.0) {
         return Error::invalidParams(name, "true or false (1 or 0)", value);
@@ -54,6 +63,7 @@ Status SolverParams::set(const std::string& name, double value) {
     if (name == "normalize") return setBool(name, value, normalize);
     if (name == "sigma_scale") return setPositive(name, value, 100.0, sigmaScale);
     if (name == "cycle_views") return setBool(name, value, cycleViews);
+    if (name == "joint_tv") return setNonNegative(name, value, 10.0, jointTv);
     if (name == "normalized_init") {
         bool normalized = init == InitialEstimate::kNormalizedAdjoint;
         CUP_TRY(setBool(name, value, normalized));
@@ -63,7 +73,7 @@ Status SolverParams::set(const std::string& name, double value) {
     return Error::invalidParams(
         "name",
         "one of iterations, rho, lambda, tv_weight, tv_iterations, tv3d, accelerate, "
-        "nonnegative, normalize, normalized_init, sigma_scale, cycle_views",
+        "nonnegative, normalize, normalized_init, sigma_scale, cycle_views, joint_tv",
         name, "unknown solver parameter '" + name + "'");
 }
 
@@ -86,6 +96,7 @@ Status SolverParams::validate() const {
     CUP_TRY(copy.set("tv_weight", tvWeight));
     CUP_TRY(copy.set("tv_iterations", tvIterations));
     CUP_TRY(copy.set("sigma_scale", sigmaScale));
+    CUP_TRY(copy.set("joint_tv", jointTv));
     CUP_TRY(copy.setSigmaSchedule(sigmaSchedule));
     if (averageLast < 0 || averageLast > kMaxIterations) {
         return Error::invalidParams("average_last",

@@ -1,5 +1,6 @@
 // The explicit registry of solvers by name (no static self-registration).
 #include <cup/core/cnn_denoiser.h>
+#include <cup/core/joint_tv_denoiser.h>
 #include <cup/core/solver.h>
 #include <cup/core/tv_denoiser.h>
 #include <cup/core/view_cycling_denoiser.h>
@@ -78,6 +79,10 @@ Expected<std::unique_ptr<Solver>> makeSolver(const std::string& name, const Solv
             // The last estimate carries one view's artefacts; the mean over a cycle of views
             // at the final σ carries all eight, averaged (the ensemble's last step, for free).
             scheduled.averageLast = std::min(kDihedralViews, finalStageIterations(scheduled));
+        }
+        if (params.jointTv > 0) {
+            denoiser = std::make_unique<JointTvDenoiser>(std::move(denoiser), params.jointTv,
+                                                         params.tvIterations);
         }
         solver = std::make_unique<AdmmSolver>(name, scheduled, std::move(denoiser));
     } else {

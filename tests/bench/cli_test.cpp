@@ -83,7 +83,9 @@ TEST(CupBenchCli, SciRejectsBadInputWithStatus2) {
     expectBadInput(data + " --scene runner --algorithm simplex", {"algorithm", "simplex"});
     expectBadInput(data + " --scene runner --tv-weight -1", {"tv_weight"});
     expectBadInput(data + " --scene runner --snapshots 0", {"snapshots"});
-    expectBadInput(data, {"scene"});  // --scene is required
+    expectBadInput(data, {"scene", "--file"});  // a --scene or a --file is required
+    expectBadInput(data + " --scene runner --joint-tv -0.5", {"joint_tv", "-0.5"});
+    expectBadInput("--file /nonexistent/clip.mat", {"file", "/nonexistent/clip.mat"});
     expectBadInput("--data /nonexistent/cup-sci-data --scene runner",
                    {"data", "/nonexistent/cup-sci-data"});
 }
@@ -92,6 +94,28 @@ TEST(CupBenchCli, SciRejectsMoreSnapshotsThanTheFileHas) {
     if (!cup::test::haveShared(kRunnerFile)) GTEST_SKIP() << "needs shared/" << kRunnerFile;
     expectBadInput(sciDataArgument() + " --scene runner --snapshots 6 --iterations 1",
                    {"snapshots", "6", "1 to 5"});
+}
+
+// --file reads any .mat in the benchmark's layout: the runner file named by path gives the
+// figures of --scene runner, and all five of its snapshots unless told otherwise.
+TEST(CupBenchCli, SciFileIsReadAsAScene) {
+    if (!cup::test::haveShared(kRunnerFile)) GTEST_SKIP() << "needs shared/" << kRunnerFile;
+    const std::string file = quoted(cup::test::sharedDir() + "/" + kRunnerFile);
+    auto json = [](const std::string& arguments) {
+        const auto result = cup::test::runCommand(cupBenchSci(arguments + " --json"));
+        EXPECT_EQ(result.exitCode, 0) << result.output;
+        return nlohmann::json::parse(result.output, nullptr, false);
+    };
+    const nlohmann::json byScene = json(sciDataArgument() + " --scene runner --iterations 5");
+    const nlohmann::json byFile = json("--file " + file + " --snapshots 1 --iterations 5");
+    ASSERT_FALSE(byScene.is_discarded());
+    ASSERT_FALSE(byFile.is_discarded());
+    EXPECT_EQ(byFile.value("scene", ""), "runner40_cacti");
+    EXPECT_EQ(byFile.value("psnr_db", 0.0), byScene.value("psnr_db", -1.0));
+    const nlohmann::json all = json("--file " + file + " --iterations 1");
+    ASSERT_FALSE(all.is_discarded());
+    EXPECT_EQ(all.value("snapshots", 0), 5);
+    expectBadInput(sciDataArgument() + " --scene runner --file " + file, {"excludes"});
 }
 
 // ---- end of cup-bench sci ---------------------------------------------------------------------

@@ -8,6 +8,7 @@ cup_add_test_executable(core_tests unit
         tv_denoiser_test.cpp
         cnn_denoiser_test.cpp
         view_cycling_denoiser_test.cpp
+        joint_tv_denoiser_test.cpp
         light_spring_prior_test.cpp
         solver_test.cpp
         metrics_test.cpp

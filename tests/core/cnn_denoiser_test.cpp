@@ -3,6 +3,7 @@
 //     /usr/bin/python3 scripts/train_denoiser/make_fixture.py
 // (PyTorch with the committed model's weights over the whole 272×264 frame).
 #include <cup/core/cnn_denoiser.h>
+#include <cup/core/joint_tv_denoiser.h>
 #include <cup/core/mask.h>
 #include <cup/core/metrics.h>
 #include <cup/core/sci_operator.h>
@@ -33,6 +34,8 @@ constexpr std::size_t kFixtureWidth = 264;
 constexpr float kFixtureSigma = 20.0f / 255.0f;
 // What pnp-ffdnet must gain over the better TV solver on the small scene (measured: see below).
 constexpr double kFfdnetMarginDb = 1.0;
+// What joint_tv 0.1 must gain on a slowly moving scene (measured +1.25 dB: see below).
+constexpr double kJointTvMarginDb = 0.75;
 
 std::string fixturePath(const std::string& name) {
     return cup::test::sourceDir() + "/tests/core/fixtures/" + name;
@@ -237,7 +240,7 @@ struct SciScene {
     Cube masks;
 };
 
-SciScene movingCameraScene() {
+SciScene movingCameraScene(std::size_t rowStep = 3, std::size_t columnStep = 2) {
     const Cube clean = readU8Frame("ffdnet_clean_272x264.u8");
     const std::size_t frames = 8, size = 128;
     SciScene s{Cube(frames, size, size), Cube(frames, size, size)};
@@ -246,7 +249,7 @@ SciScene movingCameraScene() {
         EXPECT_TRUE(mask.hasValue());
         for (std::size_t i = 0; i < size; ++i) {
             for (std::size_t j = 0; j < size; ++j) {
-                s.truth.at(b, i, j) = clean.at(0, 60 + i + 3 * b, 40 + j + 2 * b);
+                s.truth.at(b, i, j) = clean.at(0, 60 + i + rowStep * b, 40 + j + columnStep * b);
                 s.masks.at(b, i, j) = mask->data()[i * size + j];
             }
         }
@@ -261,8 +264,8 @@ struct MeasuredScene {
     Image y;
 };
 
-MeasuredScene measuredCameraScene() {
-    SciScene scene = movingCameraScene();
+MeasuredScene measuredCameraScene(std::size_t rowStep = 3, std::size_t columnStep = 2) {
+    SciScene scene = movingCameraScene(rowStep, columnStep);
     auto op = SciOperator::create(scene.masks);
     EXPECT_TRUE(op.hasValue());
     Image y = op->makeMeasurement();
@@ -270,9 +273,11 @@ MeasuredScene measuredCameraScene() {
     return {std::move(scene.truth), std::move(*op), std::move(y)};
 }
 
-double reconstructPsnr(const std::string& algorithm, const MeasuredScene& scene) {
+double reconstructPsnr(const std::string& algorithm, const MeasuredScene& scene,
+                       double jointTv = 0.0) {
     SolverParams params;  // the SCI benchmark's settings (cup-bench sci)
     params.iterations = 40;
+    params.jointTv = jointTv;
     params.accelerate = true;
     params.normalize = false;
     params.nonnegative = false;
@@ -294,6 +299,18 @@ TEST(PnpFfdnet, BeatsTvOnASmallSciScene) {
     const double ffdnet = reconstructPsnr("pnp-ffdnet", scene);
     std::printf("gap-tv %.2f dB, admm-tv %.2f dB, pnp-ffdnet %.2f dB\n", gapTv, admmTv, ffdnet);
     EXPECT_GT(ffdnet, std::max(gapTv, admmTv) + kFfdnetMarginDb);
+}
+
+// The temporal prior where a video's frames are nearly the same: the view moving 1 row and 1
+// column per frame. Measured: pnp-ffdnet 24.80 dB, with joint_tv 0.1 26.05 (gap-tv 22.72). At
+// 3 rows and 2 columns per frame (the scene above) it gains nothing (26.27 → 26.08), and the
+// benchmark's choice of 0.1 was made on held-out clips (README, "Learned denoiser").
+TEST(PnpFfdnet, SlowJointTvGainsWhereFramesChangeSlowly) {
+    const MeasuredScene scene = measuredCameraScene(1, 1);
+    const double alone = reconstructPsnr("pnp-ffdnet", scene);
+    const double joint = reconstructPsnr("pnp-ffdnet", scene, 0.1);
+    std::printf("pnp-ffdnet %.2f dB, with joint_tv 0.1 %.2f dB\n", alone, joint);
+    EXPECT_GT(joint, alone + kJointTvMarginDb);
 }
 
 Cube solveWith(const std::string& algorithm, const SolverParams& params,
@@ -396,6 +413,43 @@ TEST(PnpFfdnet, AveragesOneCycleOfViewsOfALongFinalStage) {
     wholeStage.averageLast = 9;
     EXPECT_GT(maxAbsDifference(ffdnet, solveWith("pnp-admm", wholeStage, s.op, s.y, cyclingModel())),
               1e-4);
+}
+
+// joint_tv puts a 3-D TV step after each call of the view-cycled model: pnp-ffdnet is then
+// pnp-admm with JointTvDenoiser around that model (TV iterations from tv_iterations), averaging
+// as before, and joint_tv = 0 leaves the CNN alone.
+TEST(PnpFfdnet, JointTvIsPnpAdmmWithTheCycledModelThenVolumeTv) {
+    SolverParams params;
+    params.iterations = 6;
+    params.tvIterations = 3;
+    params.normalize = false;
+    params.nonnegative = false;
+    ASSERT_TRUE(params.setSigmaSchedule({50.0 / 255, 25.0 / 255, 12.0 / 255}).hasValue());
+    const MeasuredScene s = measuredCameraScene();
+    SolverParams joint = params;
+    ASSERT_TRUE(joint.set("joint_tv", 0.2).hasValue());
+    const Cube withTv = solveWithModel("pnp-ffdnet", joint, s.op, s.y);
+
+    SolverParams averaged = params;
+    averaged.averageLast = 4;
+    EXPECT_LE(maxAbsDifference(withTv, solveWith("pnp-admm", averaged, s.op, s.y,
+                                                 std::make_unique<JointTvDenoiser>(
+                                                     cyclingModel(), 0.2, params.tvIterations))),
+              1e-6);
+    EXPECT_GT(maxAbsDifference(withTv, solveWithModel("pnp-ffdnet", params, s.op, s.y)), 1e-3);
+}
+
+TEST(PnpFfdnet, JointTvMustBeARatioFromZeroToTen) {
+    SolverParams params;
+    for (double bad : {-0.1, std::nan(""), 10.5}) {
+        auto status = params.set("joint_tv", bad);
+        ASSERT_FALSE(status.hasValue()) << bad;
+        EXPECT_NE(status.error().describe().find("joint_tv"), std::string::npos);
+    }
+    EXPECT_EQ(params.jointTv, 0.0);
+    params.jointTv = -1;
+    EXPECT_FALSE(params.validate().hasValue());
+    EXPECT_TRUE(params.set("joint_tv", 0.0).hasValue());
 }
 
 TEST(PnpFfdnet, SigmaScaleMustBePositive) {

@@ -46,13 +46,18 @@ struct SolverParams {
     // pnp-ffdnet denoises call k in the k-th dihedral view (ViewCyclingDenoiser) and returns
     // the mean of its estimates over the last cycle of views in its final σ stage.
     bool cycleViews = true;
+    // pnp-ffdnet follows each CNN call with a 3-D TV step of weight jointTv × σ
+    // (JointTvDenoiser): the temporal prior a frame-wise CNN lacks. 0 = the CNN alone, the
+    // paper's recipe and the daemon's (the TV step smooths a light spring's rotation).
+    double jointTv = 0.0;
     // A completed solve returns the mean of its last `averageLast` estimates (0 or 1: the last
     // one). Not an API parameter: pnp-ffdnet sets it with `cycle_views`.
     int averageLast = 0;
 
     // Sets a parameter by its API name (`iterations`, `rho`, `lambda`, `tv_weight`,
     // `tv_iterations`, `tv3d`, `accelerate`, `nonnegative`, `normalize`, `normalized_init`,
-    // `sigma_scale`, `cycle_views`); bad names and out-of-range values are errors naming the field.
+    // `sigma_scale`, `cycle_views`, `joint_tv`); bad names and out-of-range values are errors
+    // naming the field.
     Status set(const std::string& name, double value);
     Status setSigmaSchedule(std::vector<double> schedule);
     Status validate() const;
@@ -102,7 +107,8 @@ std::vector<std::string> solverNames();
 // with the learned denoiser (cnn_denoiser.h; `denoiser` overrides the default model) and, when
 // the params give no σ schedule, PnP-SCI's 50/25/12/6 (of 255) in four equal stages; with
 // `cycleViews` its model cycles through the dihedral views and the result is the mean of the
-// last cycle (at most) of the final stage. A missing model is an Error naming the file.
+// last cycle (at most) of the final stage; with `jointTv` > 0 a 3-D TV step follows each CNN
+// call. A missing model is an Error naming the file.
 Expected<std::unique_ptr<Solver>> makeSolver(const std::string& name, const SolverParams& params,
                                              std::unique_ptr<Denoiser> denoiser = nullptr);
 
