@@ -58,7 +58,7 @@ int runLightSpring(const LightSpringOptions& o) {
         {"sigma_scale", r.sigmaScale},
         {"relative_noise", r.relativeNoise},
         {"cycle_views", o.cycleViews},
-        {"joint_tv", o.jointTv},
+        {"joint_tv", o.algorithm == "pnp-ffdnet" ? o.jointTv : 0.0},
         {"mask", o.calibratedMask ? "calibrated" : "nominal"},
         {"ideal", o.ideal},
         {"seed", o.seed},

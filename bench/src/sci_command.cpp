@@ -97,12 +97,8 @@ Status checkOptions(const SciOptions& o) {
                                     "1 to " + std::to_string(kMaxTvIterations) + " iterations",
                                     static_cast<std::int64_t>(o.tvIterations));
     }
-    if (!std::isfinite(o.jointTv) || o.jointTv < 0.0) {
-        return Error::invalidParams("joint_tv", "a finite ratio >= 0 (0: the CNN alone)",
-                                    o.jointTv);
-    }
+    if (o.scene.empty()) return ok();  // --file: CLI11 checked that it exists
     std::error_code ec;
-    if (o.scene.empty()) return ok();
     if (!std::filesystem::is_directory(o.dataDir, ec)) {
         return Error::invalidParams("data", "a directory holding the benchmark's .mat files",
                                     o.dataDir + " (no such directory)");
