@@ -69,9 +69,9 @@ std::string joined(const std::vector<std::string>& names) {
 }
 
 Status checkOptions(const SciOptions& o) {
-    if (o.scene.empty() == o.file.empty()) {
-        return Error::invalidParams("scene", "a --scene or a --file, not both",
-                                    o.scene.empty() ? "neither" : "both");
+    // Both at once CLI11 refuses (--file excludes --scene).
+    if (o.scene.empty() && o.file.empty()) {
+        return Error::invalidParams("scene", "a --scene or a --file", "neither");
     }
     if (!o.scene.empty() && findSciScene(o.scene) == nullptr) {
         return Error::invalidParams("scene", "one of " + sciSceneNames(), o.scene);

@@ -76,7 +76,6 @@ TEST(JointTvDenoiser, IsTheInnerDenoiserThenVolumeTvAtRatioTimesSigma) {
     ASSERT_TRUE(joint.denoise(x, 0.2f).hasValue());
     ASSERT_EQ(seen->strengths, std::vector<float>{0.2f});  // the inner one gets σ as it is
     for (std::size_t k = 0; k < x.size(); ++k) ASSERT_EQ(x.data()[k], expected.data()[k]) << k;
-    EXPECT_EQ(joint.ratio(), 0.3);
 }
 
 // Constant frames are fixed points of a frame-wise TV, so it keeps the flicker whole; the

@@ -24,8 +24,6 @@ public:
     void startSolve() override { inner_->startSolve(); }
     Status denoise(Cube& x, float strength) override;
 
-    double ratio() const { return ratio_; }
-
 private:
     std::unique_ptr<Denoiser> inner_;
     TvDenoiser tv_;
