@@ -1,6 +1,7 @@
-# The emulated DLPC900: controller, its own ERLE decoder, the in-process transport and the
-# hid-tcp server.
+# The emulated DLPC900: its own transcription of TI's protocol, controller, its own ERLE
+# decoder, the in-process transport and the hid-tcp server.
 target_sources(cup_sim PRIVATE
+    ${CMAKE_CURRENT_LIST_DIR}/src/protocol/dlpc900_manual.cpp
     ${CMAKE_CURRENT_LIST_DIR}/src/dlpc900_command_assembler.cpp
     ${CMAKE_CURRENT_LIST_DIR}/src/dlpc900_controller.cpp
     ${CMAKE_CURRENT_LIST_DIR}/src/dlpc900_emulator.cpp

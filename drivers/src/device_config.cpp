@@ -165,7 +165,8 @@ Expected<DmdDeviceConfig> parseDmdBlock(const Json& block, const std::string& wh
     auto opened = ConfigFields::open(
         block, where,
         {"backend", "transport", "vendor_id", "product_id", "serial", "host", "port", "mask_width",
-         "mask_height", "mask_origin", "exposure_us", "upload_timeout_ms", "timeout_ms"});
+         "mask_height", "mask_origin", "exposure_us", "upload_timeout_ms", "timeout_ms",
+         "pixel_byte_order"});
     if (!opened) return fail(std::move(opened).error());
     const ConfigFields& f = *opened;
     CUP_TRY(requireBackend(f, "dlpc900"));
@@ -217,6 +218,11 @@ Expected<DmdDeviceConfig> parseDmdBlock(const Json& block, const std::string& wh
     s.exposureUs = static_cast<std::uint32_t>(exposureUs);
     CUP_TRY(readTimeout(f, "upload_timeout_ms", s.uploadTimeout));
     CUP_TRY(readTimeout(f, "timeout_ms", c.dmd.timeout));
+    // Unverified on hardware (dmd_image.h): TI's reference order unless the lab says otherwise.
+    std::string order(dlpc900::toString(c.dmd.pixelByteOrder));
+    CUP_TRY(f.readChoice("pixel_byte_order", order,
+                         {"ti_reference", "big_endian", "little_endian"}));
+    c.dmd.pixelByteOrder = *dlpc900::parsePixelByteOrder(order);
     return c;
 }
 

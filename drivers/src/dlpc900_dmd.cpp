@@ -29,6 +29,7 @@ public:
         : Dmd(DeviceIdentity{config.name, "dmd", "dlpc900",
                              transport->kind() + " " + transport->address()},
               config.timeout, config.settings),
+          pixelByteOrder_(config.pixelByteOrder),
           transport_(std::move(transport)),
           link_(*transport_) {}
 
@@ -71,7 +72,7 @@ protected:
         const BitPattern planes[] = {frame};
         auto packed = dlpc900::packBitPlanes(planes);
         if (!packed) return fail(std::move(packed).error());
-        auto image = dlpc900::encodeImage(*packed);
+        auto image = dlpc900::encodeImage(*packed, pixelByteOrder_);
         if (!image) return fail(std::move(image).error());
 
         // An error latched by an earlier command would be blamed on this upload's BMP loads.
@@ -203,6 +204,7 @@ private:
         return out;
     }
 
+    const dlpc900::PixelByteOrder pixelByteOrder_;
     std::unique_ptr<HidTransport> transport_;
     dlpc900::Link link_;
     std::string firmware_;

@@ -5,6 +5,33 @@
 
 namespace cup::drivers::dlpc900 {
 
+std::array<unsigned, 3> wireByteShifts(PixelByteOrder order) {
+    switch (order) {
+        case PixelByteOrder::kBigEndian: return {16, 8, 0};
+        case PixelByteOrder::kLittleEndian: return {0, 8, 16};
+        case PixelByteOrder::kTiReference: break;
+    }
+    return {8, 16, 0};
+}
+
+std::string_view toString(PixelByteOrder order) {
+    switch (order) {
+        case PixelByteOrder::kBigEndian: return "big_endian";
+        case PixelByteOrder::kLittleEndian: return "little_endian";
+        case PixelByteOrder::kTiReference: break;
+    }
+    return "ti_reference";
+}
+
+Expected<PixelByteOrder> parsePixelByteOrder(std::string_view text) {
+    for (const auto order : {PixelByteOrder::kTiReference, PixelByteOrder::kBigEndian,
+                             PixelByteOrder::kLittleEndian}) {
+        if (text == toString(order)) return order;
+    }
+    return Error::invalidParams("pixel_byte_order", "ti_reference, big_endian or little_endian",
+                                std::string(text));
+}
+
 std::array<std::uint8_t, kImageHeaderBytes> encodeImageHeader(const ImageHeader& header) {
     std::array<std::uint8_t, kImageHeaderBytes> out{};
     std::copy(kImageSignature.begin(), kImageSignature.end(), out.begin());
@@ -47,14 +74,14 @@ Expected<PackedImage> packBitPlanes(std::span<const BitPattern> planes) {
     return image;
 }
 
-Expected<std::vector<std::uint8_t>> encodeImage(const PackedImage& image) {
+Expected<std::vector<std::uint8_t>> encodeImage(const PackedImage& image, PixelByteOrder order) {
     if (image.width == 0 || image.height == 0 || image.width > kMaxErleCount ||
         image.height > 0xFFFF) {
         return Error::invalidParams("image", "1 to 32767 pixels wide and 1 to 65535 high",
                                     std::to_string(image.width) + "×" +
                                         std::to_string(image.height));
     }
-    const auto data = encodeErle(image);
+    const auto data = encodeErle(image, order);
     if (data.size() > 0xFFFFFFFFu - kImageHeaderBytes) {
         return Error::limitExceeded("image_bytes", 4294967295.0, static_cast<double>(data.size()));
     }

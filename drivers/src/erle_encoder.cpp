@@ -10,6 +10,7 @@
 #include <cup/drivers/dmd_erle.h>
 
 #include <algorithm>
+#include <array>
 #include <limits>
 
 namespace cup::drivers::dlpc900 {
@@ -27,16 +28,19 @@ struct Step {
     std::size_t count = 1;
 };
 
-void appendPixel(std::vector<std::uint8_t>& out, std::uint32_t pixel) {
-    for (const unsigned shift : kWireByteShifts) {
+using Shifts = std::array<unsigned, 3>;
+
+void appendPixel(std::vector<std::uint8_t>& out, std::uint32_t pixel, const Shifts& shifts) {
+    for (const unsigned shift : shifts) {
         out.push_back(static_cast<std::uint8_t>((pixel >> shift) & 0xFF));
     }
 }
 
 class LineEncoder {
 public:
-    explicit LineEncoder(std::size_t width)
-        : cost_(width + 1), step_(width), run_(width + 1), same_(width + 1), literalKey_(width + 1),
+    LineEncoder(std::size_t width, PixelByteOrder order)
+        : shifts_(wireByteShifts(order)),
+          cost_(width + 1), step_(width), run_(width + 1), same_(width + 1), literalKey_(width + 1),
           literalKeyMin_(width + 1), literalKeyArgMin_(width + 1), window_(width + 2) {}
 
     void encode(const std::uint32_t* line, const std::uint32_t* above, std::size_t width,
@@ -47,7 +51,7 @@ public:
             switch (s.code) {
                 case Code::kRepeat:
                     appendErleCount(out, s.count);
-                    appendPixel(out, line[x]);
+                    appendPixel(out, line[x], shifts_);
                     break;
                 case Code::kCopy:
                     out.push_back(0x00);
@@ -57,7 +61,9 @@ public:
                 case Code::kLiteral:
                     out.push_back(0x00);
                     appendErleCount(out, s.count);
-                    for (std::size_t k = 0; k < s.count; ++k) appendPixel(out, line[x + k]);
+                    for (std::size_t k = 0; k < s.count; ++k) {
+                        appendPixel(out, line[x + k], shifts_);
+                    }
                     break;
             }
             x += s.count;
@@ -150,6 +156,7 @@ private:
         }
     }
 
+    Shifts shifts_;
     std::vector<std::int64_t> cost_;
     std::vector<Step> step_;
     std::vector<std::size_t> run_;
@@ -171,10 +178,10 @@ void appendErleCount(std::vector<std::uint8_t>& out, std::size_t count) {
     }
 }
 
-std::vector<std::uint8_t> encodeErle(const PackedImage& image) {
+std::vector<std::uint8_t> encodeErle(const PackedImage& image, PixelByteOrder order) {
     std::vector<std::uint8_t> out;
     out.reserve(image.pixels.size() / 2 + 16);
-    LineEncoder encoder(image.width);
+    LineEncoder encoder(image.width, order);
     for (std::size_t i = 0; i < image.height; ++i) {
         const std::uint32_t* line = image.pixels.data() + i * image.width;
         const std::uint32_t* above = i > 0 ? line - image.width : nullptr;

@@ -28,6 +28,26 @@ Error broken(const std::string& why) {
     return Error{ErrorCode::kDeviceFault, "RemoteEx connection: " + why, {}};
 }
 
+// RemoteEx speaks ASCII: any other byte a unit sends (line noise, a wrong baud rate on the
+// serial side of its bridge) is shown as \xNN, so that an error message quoting the line is
+// text a client can print and a JSON writer can take.
+std::string printable(std::string_view line) {
+    static constexpr char kHex[] = "0123456789abcdef";
+    std::string out;
+    out.reserve(line.size());
+    for (const char c : line) {
+        const auto byte = static_cast<unsigned char>(c);
+        if (byte >= 0x20 && byte < 0x7f) {
+            out.push_back(c);
+        } else {
+            out += "\\x";
+            out.push_back(kHex[byte >> 4]);
+            out.push_back(kHex[byte & 0xf]);
+        }
+    }
+    return out;
+}
+
 int pollMilliseconds(Deadline deadline) {
     return static_cast<int>(remaining(deadline).count());
 }
@@ -96,7 +116,7 @@ Expected<int> openGreeted(const std::string& host, std::uint16_t port, std::stri
     if (!line || *line != greeting) {
         ::close(*fd);
         if (!line) return fail(std::move(line).error());
-        return fail(unreachable(where, "not a RemoteEx server: it greeted '" + *line +
+        return fail(unreachable(where, "not a RemoteEx server: it greeted '" + printable(*line) +
                                            "' instead of '" + std::string(greeting) + "'"));
     }
     return fd;
@@ -244,8 +264,9 @@ Expected<Reply> Connection::request(const Command& command, Deadline deadline) {
             Incoming incoming = std::move(inbox_.front());
             inbox_.pop_front();
             if (!incoming.reply) {
-                Error e = broken("protocol error: '" + incoming.line + "' is not a RemoteEx reply");
-                e.data["line"] = incoming.line;
+                Error e = broken("protocol error: '" + printable(incoming.line) +
+                                 "' is not a RemoteEx reply");
+                e.data["line"] = printable(incoming.line);
                 return fail(std::move(e));
             }
             if (sameName(incoming.reply->name, command.name)) return std::move(*incoming.reply);

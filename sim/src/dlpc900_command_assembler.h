@@ -7,7 +7,7 @@
 #include <optional>
 #include <vector>
 
-#include <cup/drivers/hid_transport.h>
+#include <cup/sim/protocol/dlpc900_manual.h>
 
 namespace cup::sim {
 
@@ -23,7 +23,7 @@ struct AssembledCommand {
 class Dlpc900CommandAssembler {
 public:
     // The complete command once its last report is in.
-    std::optional<AssembledCommand> feed(const drivers::HidOutputReport& report);
+    std::optional<AssembledCommand> feed(const dlpc900::OutputReport& report);
     void reset();
 
 private:

@@ -5,20 +5,17 @@
 #include <algorithm>
 #include <cstdio>
 
-#include <cup/drivers/dmd_image.h>
 #include <cup/sim/dmd_erle_decoder.h>
 
 namespace cup::sim {
 
-namespace dlpc900 = drivers::dlpc900;
 using dlpc900::Command;
-using dlpc900::ControllerError;
+using ControllerError = dlpc900::ErrorCode;
 
 namespace {
 
 constexpr std::size_t kLutCapacity = 400;           // entries, for every DMD but the DLP5500
 constexpr std::uint32_t kMinExposureUs = 105;        // DLP6500, 1-bit patterns
-constexpr std::uint8_t kStatusSequencerRunning = 0x02;
 
 std::uint32_t le(const std::vector<std::uint8_t>& d, std::size_t at, int bytes) {
     std::uint32_t v = 0;
@@ -36,22 +33,7 @@ std::string hex16(std::uint16_t value) {
     return text;
 }
 
-bool isKnown(std::uint16_t command) {
-    switch (static_cast<Command>(command)) {
-        case Command::kErrorCode:
-        case Command::kErrorDescription:
-        case Command::kFirmwareVersion:
-        case Command::kFirmwareType:
-        case Command::kMainStatus:
-        case Command::kDisplayMode:
-        case Command::kPatternStartStop:
-        case Command::kLutConfiguration:
-        case Command::kLutDefinition:
-        case Command::kInitBmpLoad:
-        case Command::kBmpLoad: return true;
-    }
-    return false;
-}
+bool isKnown(std::uint16_t command) { return dlpc900::knownCommand(command).has_value(); }
 
 }  // namespace
 
@@ -184,7 +166,7 @@ Dlpc900Controller::Outcome Dlpc900Controller::read(std::uint16_t command) {
                         out.data.begin() + 1);
             return out;
         case Command::kMainStatus:
-            out.data = {static_cast<std::uint8_t>(running_ ? kStatusSequencerRunning : 0)};
+            out.data = {static_cast<std::uint8_t>(running_ ? dlpc900::kStatusSequencerRunning : 0)};
             return out;
         case Command::kDisplayMode: out.data = {mode_}; return out;
         case Command::kPatternStartStop:
@@ -269,7 +251,7 @@ Dlpc900Controller::Outcome Dlpc900Controller::startStop(const std::vector<std::u
 }
 
 Dlpc900Controller::Outcome Dlpc900Controller::defineLut(const std::vector<std::uint8_t>& data) {
-    if (data.size() != 12) {
+    if (data.size() != dlpc900::kLutDefinitionBytes) {
         return {ControllerError::kInvalidParameter,
                 "a LUT definition has 12 bytes, got " + std::to_string(data.size()), {}};
     }
@@ -282,7 +264,7 @@ Dlpc900Controller::Outcome Dlpc900Controller::defineLut(const std::vector<std::u
         return {ControllerError::kNotAllowedInMode,
                 "stop the sequencer (0x1A24 = 0) before changing the LUT", {}};
     }
-    dlpc900::LutEntry entry;
+    LutEntry entry;
     entry.patternIndex = static_cast<std::uint16_t>(le(data, 0, 2));
     entry.exposureUs = le(data, 2, 3);
     entry.clearAfterExposure = (data[5] & 0x01) != 0;
@@ -326,7 +308,7 @@ Dlpc900Controller::Outcome Dlpc900Controller::defineLut(const std::vector<std::u
 }
 
 Dlpc900Controller::Outcome Dlpc900Controller::configureLut(const std::vector<std::uint8_t>& data) {
-    if (data.size() != 6) {
+    if (data.size() != dlpc900::kLutConfigurationBytes) {
         return {ControllerError::kInvalidParameter,
                 "a LUT configuration has 6 bytes, got " + std::to_string(data.size()), {}};
     }
@@ -353,7 +335,7 @@ Dlpc900Controller::Outcome Dlpc900Controller::configureLut(const std::vector<std
 
 Dlpc900Controller::Outcome Dlpc900Controller::initBmpLoad(const std::vector<std::uint8_t>& data) {
     load_.reset();
-    if (data.size() != 6) {
+    if (data.size() != dlpc900::kInitBmpLoadBytes) {
         return {ControllerError::kInvalidParameter,
                 "initialise BMP load has 6 bytes, got " + std::to_string(data.size()), {}};
     }
@@ -396,20 +378,24 @@ Dlpc900Controller::Outcome Dlpc900Controller::bmpLoad(const std::vector<std::uin
         load_.reset();
         return Outcome{ControllerError::kInvalidParameter, std::move(why) + "; the load is abandoned", {}};
     };
-    if (data.size() < 2) return abandon("a BMP-load packet needs its 2-byte count");
+    if (data.size() < dlpc900::kBmpCountBytes) {
+        return abandon("a BMP-load packet needs its 2-byte count");
+    }
     const std::size_t count = le(data, 0, 2) & 0x3FF;
     if (count > dlpc900::kMaxBmpChunkBytes) {
         return abandon("a BMP-load packet of " + std::to_string(count) + " bytes (at most 504)");
     }
-    if (count != data.size() - 2) {
+    if (count != data.size() - dlpc900::kBmpCountBytes) {
         return abandon("a BMP-load packet says " + std::to_string(count) + " bytes but carries " +
-                       std::to_string(data.size() - 2));
+                       std::to_string(data.size() - dlpc900::kBmpCountBytes));
     }
     if (load_->bytes.size() + count > load_->expectedBytes) {
         return abandon("more image bytes than the " + std::to_string(load_->expectedBytes) +
                        " announced");
     }
-    load_->bytes.insert(load_->bytes.end(), data.begin() + 2, data.end());
+    load_->bytes.insert(load_->bytes.end(),
+                        data.begin() + static_cast<std::ptrdiff_t>(dlpc900::kBmpCountBytes),
+                        data.end());
     if (load_->bytes.size() < load_->expectedBytes) return {};
     return decodeLoaded();
 }
@@ -421,10 +407,10 @@ Dlpc900Controller::Outcome Dlpc900Controller::decodeLoaded() {
     if (!std::equal(dlpc900::kImageSignature.begin(), dlpc900::kImageSignature.end(), b.begin())) {
         return {ControllerError::kInvalidParameter, "the image header lacks its \"Spld\" signature", {}};
     }
-    const std::size_t width = le(b, 4, 2);
-    const std::size_t height = le(b, 6, 2);
-    const std::size_t dataBytes = le(b, 8, 4);
-    const std::uint8_t compression = b[25];
+    const std::size_t width = le(b, dlpc900::kHeaderWidthAt, 2);
+    const std::size_t height = le(b, dlpc900::kHeaderHeightAt, 2);
+    const std::size_t dataBytes = le(b, dlpc900::kHeaderDataBytesAt, 4);
+    const std::uint8_t compression = b[dlpc900::kHeaderCompressionAt];
     if (width != config_.geometry.width || height != config_.geometry.height) {
         return {ControllerError::kInvalidParameter,
                 "the image is " + std::to_string(width) + "x" + std::to_string(height) +
@@ -441,7 +427,8 @@ Dlpc900Controller::Outcome Dlpc900Controller::decodeLoaded() {
                 "compression " + std::to_string(compression) +
                     ": the emulator expands enhanced RLE (2) only", {}};
     }
-    auto pixels = decodeErle(std::span(b).subspan(dlpc900::kImageHeaderBytes), width, height);
+    auto pixels = decodeErle(std::span(b).subspan(dlpc900::kImageHeaderBytes), width, height,
+                             config_.pixelByteOrder);
     if (!pixels) return {ControllerError::kInvalidBmpCompression, pixels.error().message, {}};
     images_[load.imageIndex] = Image{std::move(*pixels), true};
     ++imagesDecoded_;

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include <cup/drivers/dmd_pattern.h>
-#include <cup/drivers/dmd_protocol.h>
 #include <cup/sim/dmd_emulator.h>
+#include <cup/sim/protocol/dlpc900_manual.h>
 
 #include "dlpc900_command_assembler.h"
 
@@ -32,7 +32,7 @@ public:
     std::optional<ControllerReply> execute(const AssembledCommand& command);
     // Rejects a command without running it (an injected NAK), latching `code`.
     std::optional<ControllerReply> reject(const AssembledCommand& command,
-                                          drivers::dlpc900::ControllerError code,
+                                          dlpc900::ErrorCode code,
                                           const std::string& why);
     void powerOn();
 
@@ -40,7 +40,20 @@ public:
     void fillSnapshot(Dlpc900Snapshot& snapshot) const;
 
 private:
-    using ControllerError = drivers::dlpc900::ControllerError;
+    using ControllerError = dlpc900::ErrorCode;
+    // One 0x1A34 entry as the controller reads it (dlpc900_manual.h).
+    struct LutEntry {
+        std::uint16_t patternIndex = 0;
+        std::uint32_t exposureUs = 0;
+        bool clearAfterExposure = false;
+        std::uint8_t bitDepth = 1;
+        std::uint8_t leds = 0;
+        bool waitForTrigger = false;
+        std::uint32_t darkTimeUs = 0;
+        bool disableTrigger2 = false;
+        std::uint16_t imageIndex = 0;
+        std::uint8_t bitPosition = 0;
+    };
     struct Outcome {
         ControllerError code = ControllerError::kNone;
         std::string why;
@@ -73,7 +86,7 @@ private:
     std::uint8_t mode_ = 0;
     bool running_ = false;
     bool paused_ = false;
-    std::vector<std::optional<drivers::dlpc900::LutEntry>> lut_;
+    std::vector<std::optional<LutEntry>> lut_;
     std::size_t lutEntries_ = 0;  // 0: not configured since the last definition
     std::optional<Load> load_;
     std::array<std::optional<Image>, 18> images_;

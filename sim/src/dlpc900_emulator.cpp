@@ -14,9 +14,8 @@
 
 namespace cup::sim {
 
-namespace dlpc900 = drivers::dlpc900;
 using drivers::Clock;
-using drivers::HidInputReport;
+using HidInputReport = dlpc900::InputReport;
 
 struct Dlpc900Emulator::Impl {
     explicit Impl(Dlpc900EmulatorConfig c) : config(std::move(c)), controller(config) {
@@ -30,9 +29,9 @@ struct Dlpc900Emulator::Impl {
                                             static_cast<std::uint8_t>(reply.data.size() >> 8)};
         stream.insert(stream.end(), reply.data.begin(), reply.data.end());
         std::vector<HidInputReport> reports;
-        for (std::size_t at = 0; at < stream.size(); at += drivers::kHidReportBytes) {
+        for (std::size_t at = 0; at < stream.size(); at += dlpc900::kReportBytes) {
             HidInputReport report{};
-            const std::size_t n = std::min(drivers::kHidReportBytes, stream.size() - at);
+            const std::size_t n = std::min(dlpc900::kReportBytes, stream.size() - at);
             std::copy_n(stream.begin() + static_cast<std::ptrdiff_t>(at), n, report.begin());
             reports.push_back(report);
         }
@@ -55,8 +54,8 @@ struct Dlpc900Emulator::Impl {
         std::optional<ControllerReply> reply;
         if (nak) {
             const auto code = *nak > 0 && *nak <= 255
-                                  ? static_cast<dlpc900::ControllerError>(*nak)
-                                  : dlpc900::ControllerError::kDeviceFailure;
+                                  ? static_cast<dlpc900::ErrorCode>(*nak)
+                                  : dlpc900::ErrorCode::kDeviceFailure;
             reply = controller.reject(command, code, "injected fault: protocol_error");
         } else {
             reply = controller.execute(command);
@@ -120,7 +119,7 @@ bool Dlpc900Emulator::connectionAlive(std::uint64_t connection) const {
            !impl_->faults.active(DmdFault::kDisconnect);
 }
 
-bool Dlpc900Emulator::hostWrite(std::uint64_t connection, const drivers::HidOutputReport& report) {
+bool Dlpc900Emulator::hostWrite(std::uint64_t connection, const dlpc900::OutputReport& report) {
     std::lock_guard lock(impl_->mutex);
     if (impl_->unpluggedHit() || connection == 0 || connection != impl_->connection) return false;
     ++impl_->reportsReceived;

@@ -3,24 +3,28 @@
 #include <cup/sim/dmd_erle_decoder.h>
 
 #include <algorithm>
+#include <array>
 #include <string>
-
-#include <cup/drivers/dmd_image.h>
 
 namespace cup::sim {
 namespace {
 
 class ErleReader {
 public:
-    ErleReader(std::span<const std::uint8_t> data, std::size_t width, std::size_t height)
-        : data_(data), width_(width), height_(height), pixels_(width * height, 0) {}
+    ErleReader(std::span<const std::uint8_t> data, std::size_t width, std::size_t height,
+               dlpc900::PixelByteOrder order)
+        : data_(data),
+          width_(width),
+          height_(height),
+          shifts_(dlpc900::pixelByteShifts(order)),
+          pixels_(width * height, 0) {}
 
     Expected<std::vector<std::uint32_t>> run() {
         while (true) {
             if (pos_ >= data_.size()) return bad("the data ends without the end-of-image code");
             const std::size_t codeAt = pos_;
             const std::uint8_t first = data_[pos_++];
-            if (first != 0) {
+            if (first != dlpc900::kErleEscape) {
                 std::size_t n = 0;
                 std::uint32_t pixel = 0;
                 if (!count(first, n) || !pixelAt(pixel)) return bad("a repeat code is cut off");
@@ -31,13 +35,13 @@ public:
             }
             if (pos_ >= data_.size()) return bad("an escape code is cut off");
             const std::uint8_t second = data_[pos_++];
-            if (second == 0) {  // end of line: whatever the line lacks stays 0
+            if (second == dlpc900::kErleEndOfLine) {  // whatever the line lacks stays 0
                 if (y_ >= height_) return badAt(codeAt, "an end of line after the last line");
                 ++y_;
                 x_ = 0;
                 continue;
             }
-            if (second == 1) {
+            if (second == dlpc900::kErleCopy) {
                 std::size_t n = 0;
                 if (pos_ >= data_.size() || !count(data_[pos_++], n)) {
                     return bad("a copy code is cut off");
@@ -64,19 +68,20 @@ public:
 
 private:
     bool count(std::uint8_t first, std::size_t& n) {
-        if ((first & 0x80) == 0) {
+        if ((first & dlpc900::kErleLongCount) == 0) {
             n = first;
             return true;
         }
         if (pos_ >= data_.size()) return false;
-        n = static_cast<std::size_t>(first & 0x7F) | (static_cast<std::size_t>(data_[pos_++]) << 7);
+        n = static_cast<std::size_t>(first & 0x7F) |
+            (static_cast<std::size_t>(data_[pos_++]) << 7);
         return true;
     }
 
     bool pixelAt(std::uint32_t& pixel) {
-        if (pos_ + 3 > data_.size()) return false;
+        if (pos_ + dlpc900::kPixelBytes > data_.size()) return false;
         pixel = 0;
-        for (const unsigned shift : drivers::dlpc900::kWireByteShifts) {
+        for (const unsigned shift : shifts_) {
             pixel |= static_cast<std::uint32_t>(data_[pos_++]) << shift;
         }
         return true;
@@ -128,6 +133,7 @@ private:
     std::span<const std::uint8_t> data_;
     std::size_t width_;
     std::size_t height_;
+    std::array<unsigned, dlpc900::kPixelBytes> shifts_;
     std::vector<std::uint32_t> pixels_;
     std::size_t pos_ = 0;
     std::size_t x_ = 0;
@@ -138,12 +144,13 @@ private:
 }  // namespace
 
 Expected<std::vector<std::uint32_t>> decodeErle(std::span<const std::uint8_t> data,
-                                                std::size_t width, std::size_t height) {
+                                                std::size_t width, std::size_t height,
+                                                dlpc900::PixelByteOrder order) {
     if (width == 0 || height == 0) {
         return Error::invalidParams("size", "an image of at least 1×1 pixels",
                                     static_cast<std::int64_t>(width * height));
     }
-    return ErleReader(data, width, height).run();
+    return ErleReader(data, width, height, order).run();
 }
 
 }  // namespace cup::sim

@@ -2,8 +2,18 @@
 
 #include <cup/sim/dmd_emulator_transport.h>
 
+#include <type_traits>
+
 namespace cup::sim {
 namespace {
+
+// The drivers' reports and the manual's must be the same bytes: a driver that disagreed with
+// the DLPC900's 64-byte reports (and report ID) would not build against the emulator.
+static_assert(std::is_same_v<drivers::HidOutputReport, dlpc900::OutputReport>,
+              "the driver's HID output report is not the DLPC900's 1 + 64 bytes");
+static_assert(std::is_same_v<drivers::HidInputReport, dlpc900::InputReport>,
+              "the driver's HID input report is not the DLPC900's 64 bytes");
+static_assert(drivers::kHidReportId == dlpc900::kReportId, "the DLPC900's report ID is 0");
 
 Error unplugged(const std::string& what) {
     return Error{ErrorCode::kDeviceUnavailable, what, {{"transport", std::string("emulator")}}};

@@ -19,12 +19,11 @@
 
 #include <spdlog/spdlog.h>
 
-#include <cup/drivers/hid_tcp_frame.h>
+#include "protocol/hid_tcp_wire.h"
 
 namespace cup::sim {
 namespace {
 
-namespace hidtcp = drivers::hidtcp;
 using drivers::Clock;
 
 // How often a waiting client loop looks at the emulator for an unplug it must act on.
@@ -82,9 +81,9 @@ struct DmdHidTcpServer::Impl {
         std::size_t have = 0;
         while (!stopping.load()) {
             if (!emulator.connectionAlive(*connection)) return;  // unplugged: drop the client
-            drivers::HidInputReport reply{};
+            dlpc900::InputReport reply{};
             while (emulator.takeDueReply(*connection, reply)) {
-                const auto frame = hidtcp::frameInputReport(reply);
+                const auto frame = hidtcp::frameOf(reply);
                 if (!sendAll(fd, frame.data(), frame.size())) return;
             }
             int waitMs = kFaultPollMs;
@@ -106,9 +105,7 @@ struct DmdHidTcpServer::Impl {
             have += static_cast<std::size_t>(got);
             std::size_t used = 0;
             for (; have - used >= hidtcp::kFrameBytes; used += hidtcp::kFrameBytes) {
-                hidtcp::Frame frame;
-                std::copy_n(buffer.begin() + static_cast<std::ptrdiff_t>(used), frame.size(),
-                            frame.begin());
+                const std::uint8_t* frame = buffer.data() + used;
                 if (!hidtcp::isFrame(frame)) {
                     spdlog::warn("hid-tcp {}:{}: dropped a client that does not speak hid-tcp",
                                  address, port);

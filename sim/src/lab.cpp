@@ -2,13 +2,14 @@
 
 #include <cup/sim/lab.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include <spdlog/spdlog.h>
 
 #include <cup/core/units.h>
-#include <cup/drivers/delay_line.h>
-#include <cup/drivers/remoteex_protocol.h>
+#include <cup/sim/protocol/delay_optics.h>
+#include <cup/sim/protocol/remoteex_manual.h>
 
 #include "lab_impl.h"
 #include "lab_ports.h"
@@ -20,7 +21,7 @@ namespace {
 constexpr const char* kCameraSerial = "CUPSIM01";
 
 Expected<drivers::MaskOrigin> maskOriginFor(const SimLabConfig& config,
-                                            const drivers::DmdGeometry& dmd) {
+                                            const dlpc900::MirrorArray& dmd) {
     const WorldGeometry& g = config.world.geometry;
     if (g.height > dmd.height || g.width > dmd.width) {
         return Error::invalidParams("world.height/width",
@@ -29,8 +30,9 @@ Expected<drivers::MaskOrigin> maskOriginFor(const SimLabConfig& config,
                                         std::to_string(dmd.width) + " mirrors",
                                     std::to_string(g.height) + "×" + std::to_string(g.width));
     }
-    const drivers::MaskOrigin origin =
-        config.maskOrigin.value_or(drivers::centredOrigin(dmd, g.height, g.width));
+    // Centred, rounding up-left: rows 412..667 and columns 832..1087 for 256 × 256.
+    const drivers::MaskOrigin origin = config.maskOrigin.value_or(
+        drivers::MaskOrigin{(dmd.height - g.height) / 2, (dmd.width - g.width) / 2});
     if (origin.row + g.height > dmd.height || origin.column + g.width > dmd.width) {
         return Error::invalidParams(
             "dmd.mask_origin", "an origin that keeps the mask on the mirror array",
@@ -49,13 +51,13 @@ StreakUnitServerConfig streakConfigFor(const SimLabConfig& config, const WorldCo
     s.initial = defaultStreakSettings(world);
     bool listed = false;
     for (const std::string& spelling : s.timeRanges) {
-        const auto seconds = drivers::remoteex::parseTimeRange(spelling);
+        const auto seconds = remoteex::secondsOfTimeRange(spelling);
         listed =
             listed || (seconds && std::fabs(*seconds - s.initial.timeRange) <= 1e-6 * *seconds);
     }
     if (!listed) {
         s.timeRanges.insert(s.timeRanges.begin(),
-                            drivers::remoteex::formatTimeRange(s.initial.timeRange));
+                            remoteex::spellTimeRange(s.initial.timeRange));
     }
     return s;
 }
@@ -65,7 +67,9 @@ StreakUnitServerConfig streakConfigFor(const SimLabConfig& config, const WorldCo
 Expected<std::unique_ptr<SimLab>> SimLab::start(SimLabConfig config) {
     auto world = World::create(config.world);
     if (!world) return fail(std::move(world).error());
-    auto emulator = std::make_unique<Dlpc900Emulator>();
+    Dlpc900EmulatorConfig dmdConfig;
+    dmdConfig.pixelByteOrder = config.dmdPixelByteOrder.value_or(dlpc900::kDefaultPixelByteOrder);
+    auto emulator = std::make_unique<Dlpc900Emulator>(dmdConfig);
     auto origin = maskOriginFor(config, emulator->config().geometry);
     if (!origin) return fail(std::move(origin).error());
     auto impl = std::make_unique<Impl>(config, std::move(*world), *origin);
@@ -86,9 +90,9 @@ Expected<std::unique_ptr<SimLab>> SimLab::start(SimLabConfig config) {
     StageSimulatorConfig stageConfig;
     stageConfig.address = config.stageHost;
     stageConfig.port = config.stagePort;
-    stageConfig.map = config.stageMap;
-    stageConfig.wordOrder = config.stageWordOrder;
-    stageConfig.nmPerCount = config.stageNmPerCount;
+    if (config.stageMap) stageConfig.map = *config.stageMap;
+    if (config.stageWordOrder) stageConfig.wordOrder = *config.stageWordOrder;
+    if (config.stageNmPerCount) stageConfig.nmPerCount = *config.stageNmPerCount;
     stageConfig.seed = config.world.seed;
     auto stage = StageSimulator::start(stageConfig);
     if (!stage) return fail(std::move(stage).error());
@@ -176,9 +180,12 @@ std::optional<ShotTruth> SimLab::lastShotTruth() const {
 void SimLab::Impl::syncWorldLocked() {
     const WorldGeometry& g = world.config().geometry;
     drivers::BitPattern window(g.height, g.width);  // all off while nothing is displayed
-    if (const auto shown = dmd->displayedPattern()) {
-        if (auto cut = drivers::cutWindow(*shown, origin, g.height, g.width)) {
-            window = std::move(*cut);
+    const auto shown = dmd->displayedPattern();
+    if (shown && origin.row + g.height <= shown->height &&
+        origin.column + g.width <= shown->width) {
+        for (std::size_t i = 0; i < g.height; ++i) {
+            const std::uint8_t* row = shown->bits.data() + (origin.row + i) * shown->width;
+            std::copy_n(row + origin.column, g.width, window.bits.data() + i * g.width);
         }
     }
     if (!shownWindow || *shownWindow != window) {
@@ -190,7 +197,7 @@ void SimLab::Impl::syncWorldLocked() {
     }
 
     const double delayFs =
-        drivers::delayFsAtPosition(stage->positionUm(), config.stageZeroPositionUm);
+        optics::delayFsAtCarriage(stage->positionUm(), config.stageZeroPositionUm);
     if (auto set = world.setCommandedDelay(units::fsToSeconds(delayFs)); !set) {
         // Out of the world's ±1 ns: the light keeps the last delay it could have.
         if (!delayWarned) spdlog::warn("simulated lab: {}", set.error().message);

@@ -1,7 +1,10 @@
-// The `devices` block that reaches a running SimLab with the real drivers.
+// The `devices` block that reaches a running SimLab with the real drivers. What the simulated
+// devices take as settings of their own (the stage's map, word order and count size, the DMD's
+// pixel byte order) is written only where the lab was configured with it: otherwise the drivers'
+// defaults must agree with the simulator's manuals, and the tests through this block check
+// that they do.
 
 #include <cup/core/units.h>
-#include <cup/drivers/device_config.h>
 
 #include "lab_impl.h"
 
@@ -20,7 +23,7 @@ nlohmann::json SimLab::deviceConfig() const {
     }
     const StreakSettings streak = defaultStreakSettings(world);
     const StageMotionConfig motion;  // the simulator's dynamics (StageSimulator's defaults)
-    return nlohmann::json{
+    nlohmann::json devices{
         {"camera",
          {{"backend", "aravis"},
           {"address", c.cameraAddress},
@@ -38,11 +41,7 @@ nlohmann::json SimLab::deviceConfig() const {
           {"transport", "tcp"},
           {"host", c.stageHost},
           {"port", c.stagePort},
-          {"word_order",
-           c.stageWordOrder == drivers::StageWordOrder::kLowWordFirst ? "low_first" : "high_first"},
-          {"nm_per_count", c.stageNmPerCount},
           {"zero_position_um", c.stageZeroPositionUm},
-          {"registers", drivers::stageRegisterMapToJson(c.stageMap)},
           {"velocity_um_per_s", motion.velocityUmPerS},
           {"acceleration_um_per_s2", motion.accelerationUmPerS2},
           // The carriage's travel as the driver's soft limits, so that a move or a sweep beyond
@@ -71,6 +70,16 @@ nlohmann::json SimLab::deviceConfig() const {
           {"mask_origin", nlohmann::json::array({impl_->origin.row, impl_->origin.column})},
           {"timeout_ms", 2000}}},
     };
+    nlohmann::json& stageBlock = devices["stage"];
+    if (c.stageWordOrder) {
+        stageBlock["word_order"] = std::string(stage::toString(*c.stageWordOrder));
+    }
+    if (c.stageNmPerCount) stageBlock["nm_per_count"] = *c.stageNmPerCount;
+    if (c.stageMap) stageBlock["registers"] = stage::toJson(*c.stageMap);
+    if (c.dmdPixelByteOrder) {
+        devices["dmd"]["pixel_byte_order"] = std::string(dlpc900::toString(*c.dmdPixelByteOrder));
+    }
+    return devices;
 }
 
 }  // namespace cup::sim

@@ -1,7 +1,6 @@
 // sim.get: what is physically true in the simulated lab now, and in its last shot.
 
 #include <cup/core/units.h>
-#include <cup/drivers/delay_line.h>
 
 #include "lab_impl.h"
 
@@ -24,6 +23,8 @@ const char* illuminationName(IlluminationKind kind) {
             return "point";
         case IlluminationKind::kDark:
             return "dark";
+        case IlluminationKind::kFlat:
+            return "flat";
     }
     return "unknown";
 }
@@ -103,7 +104,8 @@ Json SimLab::truth() const {
             {"streak", streakJson(w.streak(), w.frameInterval(), w.mcpMultiplier())},
             {"illumination",
              {{"kind", illuminationName(light.kind)},
-              {"point_px", Json::array({light.pointColumn, light.pointRow})}}},
+              {"point_px", Json::array({light.pointColumn, light.pointRow})},
+              {"flat_photoelectrons", light.flatPhotoelectrons}}},
             {"dmd",
              {{"displaying", lab.dmd->displayedPattern().has_value()},
               {"mask_origin", Json::array({lab.origin.row, lab.origin.column})},

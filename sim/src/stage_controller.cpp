@@ -17,13 +17,12 @@ std::uint16_t setBit(std::uint16_t word, int bit, bool on) {
 
 }  // namespace
 
-using drivers::StageCommandResult;
+using StageCommandResult = stage::CommandResult;
 
 StageController::StageController(const StageSimulatorConfig& config)
     : config_(config),
-      scale_(config.nmPerCount),
       motion_(config.motion, StageClock::now()),
-      registers_(static_cast<std::size_t>(drivers::registerSpan(config.map)), 0),
+      registers_(static_cast<std::size_t>(stage::registerSpan(config.map)), 0),
       noise_(config.seed) {
     mapSlots();
     std::lock_guard lock(mutex_);
@@ -56,23 +55,23 @@ void StageController::mapSlots() {
 }
 
 std::int32_t StageController::toCounts(double um) const {
-    const double counts = std::round(um * 1000.0 / scale_.nmPerCount());
+    const double counts = std::round(um * 1000.0 / config_.nmPerCount);
     constexpr double kMin = std::numeric_limits<std::int32_t>::min();
     constexpr double kMax = std::numeric_limits<std::int32_t>::max();
     return static_cast<std::int32_t>(std::clamp(counts, kMin, kMax));
 }
 
 std::int32_t StageController::counts32(const std::vector<std::uint16_t>& table, int address) const {
-    return drivers::decodeInt32(table[static_cast<std::size_t>(address)],
-                                table[static_cast<std::size_t>(address + 1)], config_.wordOrder);
+    return stage::joinWords(table[static_cast<std::size_t>(address)],
+                            table[static_cast<std::size_t>(address + 1)], config_.wordOrder);
 }
 
 double StageController::um32(const std::vector<std::uint16_t>& table, int address) const {
-    return scale_.umFromCounts(counts32(table, address));
+    return umFromCounts(counts32(table, address));
 }
 
 void StageController::store32(int address, double um) {
-    const auto words = drivers::encodeInt32(toCounts(um), config_.wordOrder);
+    const auto words = stage::splitWords(toCounts(um), config_.wordOrder);
     registers_[static_cast<std::size_t>(address)] = words[0];
     registers_[static_cast<std::size_t>(address + 1)] = words[1];
 }
@@ -160,7 +159,7 @@ bool StageController::valueAcceptable(Field field,
                                       const std::vector<std::uint16_t>& proposed) const {
     const auto& m = config_.map;
     const auto& motion = config_.motion;
-    const double oneCountUm = scale_.nmPerCount() / 1000.0;
+    const double oneCountUm = umFromCounts(1);
     switch (field) {
         case Field::kTargetPosition: {
             // A position, or for move-relative a distance: nothing beyond one travel length
@@ -215,8 +214,7 @@ void StageController::takeWriteLocked(const RegisterRequest& request) {
                 motion_.setAcceleration(um32(registers_, m.acceleration));
                 break;
             case Field::kInPositionWindow:
-                motion_.setInPositionWindow(
-                    scale_.umFromCounts(registers_[static_cast<std::size_t>(a)]));
+                motion_.setInPositionWindow(umFromCounts(registers_[static_cast<std::size_t>(a)]));
                 break;
             case Field::kSettleTime:
                 motion_.setSettleTime(
@@ -294,8 +292,7 @@ StageSimulatorTruth StageController::truth() {
     t.accelerationUmPerS2 = um32(registers_, m.acceleration);
     t.softLimitMinUm = um32(registers_, m.softLimitMin);
     t.softLimitMaxUm = um32(registers_, m.softLimitMax);
-    t.inPositionWindowUm =
-        scale_.umFromCounts(registers_[static_cast<std::size_t>(m.inPositionWindow)]);
+    t.inPositionWindowUm = umFromCounts(registers_[static_cast<std::size_t>(m.inPositionWindow)]);
     t.settleTime = std::chrono::milliseconds{registers_[static_cast<std::size_t>(m.settleTime)]};
     t.commandCount = sequence_;
     t.requests = requests_;

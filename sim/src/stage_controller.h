@@ -13,7 +13,7 @@
 #include <random>
 #include <vector>
 
-#include <cup/drivers/stage_register_encoding.h>
+#include <cup/sim/protocol/stage_manual.h>
 #include <cup/sim/stage_motion.h>
 #include <cup/sim/stage_simulator.h>
 
@@ -92,8 +92,9 @@ private:
     void store32(int address, double um);
     std::int32_t toCounts(double um) const;
 
+    double umFromCounts(double counts) const { return counts * config_.nmPerCount / 1000.0; }
+
     StageSimulatorConfig config_;
-    drivers::StageScale scale_;
     std::vector<Slot> slots_;  // one per register address
 
     mutable std::mutex mutex_;

@@ -14,7 +14,7 @@ constexpr double kLimitToleranceUm = 1e-6;
 
 }  // namespace
 
-using drivers::StageCommandResult;
+using StageCommandResult = stage::CommandResult;
 
 StageMotion::StageMotion(const StageMotionConfig& config, StageClock::time_point now)
     : config_(config),

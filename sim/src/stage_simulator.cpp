@@ -158,7 +158,7 @@ Status StageSimulator::Impl::listen() {
         return fail(Error::invalidParams("port", "0..65535 (0 = any free port)",
                                          static_cast<std::int64_t>(config_.port)));
     }
-    CUP_TRY(drivers::validate(config_.map));
+    CUP_TRY(stage::validate(config_.map));
     context_ = modbus_new_tcp(config_.address.c_str(), config_.port);
     if (context_ == nullptr) {
         return fail(Error::internal("stage simulator: modbus_new_tcp(" + where +
@@ -186,7 +186,7 @@ Status StageSimulator::Impl::listen() {
     wakeWrite_ = wake[1];
     captureWrite_ = pair[0];
     captureRead_ = pair[1];
-    mapping_.nb_registers = drivers::registerSpan(config_.map);
+    mapping_.nb_registers = stage::registerSpan(config_.map);
     return ok();
 }
 

@@ -8,7 +8,7 @@ namespace cup::sim {
 
 namespace {
 
-namespace rx = drivers::remoteex;
+namespace rx = remoteex;
 
 bool nameCharacter(char c) {
     return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
@@ -43,44 +43,46 @@ StreakUnitModel::StreakUnitModel(const StreakUnitServerConfig& config)
 
 std::string StreakUnitModel::timeRangeSpelling() const {
     for (const std::string& spelling : timeRanges_) {
-        const auto seconds = rx::parseTimeRange(spelling);
+        const auto seconds = rx::secondsOfTimeRange(spelling);
         if (seconds && std::fabs(*seconds - settings_.timeRange) <= 1e-6 * settings_.timeRange) {
             return spelling;
         }
     }
-    return rx::formatTimeRange(settings_.timeRange);
+    return rx::spellTimeRange(settings_.timeRange);
 }
 
-rx::Reply StreakUnitModel::handle(std::string_view line) {
-    auto command = rx::parseCommand(line);
-    if (!command) return Reply{rx::kInvalidSyntax, nameOf(line), {}};
+StreakUnitReply StreakUnitModel::handle(std::string_view line) {
+    auto command = rx::parseRequest(line);
+    if (!command) return Reply{rx::kSyntax, nameOf(line), {}};
     const std::string& name = command->name;
-    if (rx::sameName(name, "AppStart")) {
+    if (rx::sameWord(name, rx::kAppStart)) {
         appStarted_ = true;
-        return Reply{rx::kOk, "AppStart", {}};
+        return Reply{rx::kSuccess, std::string(rx::kAppStart), {}};
     }
-    if (rx::sameName(name, "AppEnd")) {
+    if (rx::sameWord(name, rx::kAppEnd)) {
         appStarted_ = false;
-        return Reply{rx::kOk, "AppEnd", {}};
+        return Reply{rx::kSuccess, std::string(rx::kAppEnd), {}};
     }
-    if (rx::sameName(name, "Stop")) return Reply{rx::kOk, "Stop", {}};
-    if (rx::sameName(name, "DevParamGet") || rx::sameName(name, "DevParamSet") ||
-        rx::sameName(name, "DevParamInfoEx")) {
+    if (rx::sameWord(name, rx::kStop)) return Reply{rx::kSuccess, std::string(rx::kStop), {}};
+    if (rx::sameWord(name, rx::kDevParamGet) || rx::sameWord(name, rx::kDevParamSet) ||
+        rx::sameWord(name, rx::kDevParamInfoEx)) {
         return deviceCommand(*command);
     }
-    return Reply{rx::kUnknown, name, {}};
+    return Reply{rx::kUnknownName, name, {}};
 }
 
-rx::Reply StreakUnitModel::deviceCommand(const rx::Command& command) {
-    const bool isSet = rx::sameName(command.name, "DevParamSet");
-    const bool isGet = rx::sameName(command.name, "DevParamGet");
-    const std::string name = isSet ? "DevParamSet" : (isGet ? "DevParamGet" : "DevParamInfoEx");
+StreakUnitReply StreakUnitModel::deviceCommand(const rx::Request& command) {
+    const bool isSet = rx::sameWord(command.name, rx::kDevParamSet);
+    const bool isGet = rx::sameWord(command.name, rx::kDevParamGet);
+    const std::string name(isSet   ? rx::kDevParamSet
+                           : isGet ? rx::kDevParamGet
+                                   : rx::kDevParamInfoEx);
     if (requireAppStart_ && !appStarted_) return Reply{rx::kNotPossibleNow, name, {}};
     const std::size_t needed = isSet ? 3 : 2;
-    if (command.arguments.size() < needed) return Reply{rx::kParameterMissing, name, {}};
-    if (command.arguments.size() > needed) return Reply{rx::kInvalidSyntax, name, {}};
-    if (!rx::sameName(command.arguments[0], rx::kStreakLocation)) {
-        return Reply{rx::kUnknown, name, {}};
+    if (command.arguments.size() < needed) return Reply{rx::kMissingParameter, name, {}};
+    if (command.arguments.size() > needed) return Reply{rx::kSyntax, name, {}};
+    if (!rx::sameWord(command.arguments[0], rx::kStreakcamera)) {
+        return Reply{rx::kUnknownName, name, {}};
     }
     const std::string& parameter = command.arguments[1];
     if (isSet) return set(name, parameter, command.arguments[2]);
@@ -88,87 +90,91 @@ rx::Reply StreakUnitModel::deviceCommand(const rx::Command& command) {
     return info(name, parameter);
 }
 
-rx::Reply StreakUnitModel::get(const std::string& name, std::string_view parameter) {
-    if (parameter == rx::kTimeRangeParameter) return Reply{rx::kOk, name, {timeRangeSpelling()}};
-    if (parameter == rx::kMcpGainParameter) {
-        return Reply{rx::kOk, name, {std::to_string(settings_.mcpGain)}};
+StreakUnitReply StreakUnitModel::get(const std::string& name, std::string_view parameter) {
+    if (parameter == rx::kTimeRange) return Reply{rx::kSuccess, name, {timeRangeSpelling()}};
+    if (parameter == rx::kMcpGain) {
+        return Reply{rx::kSuccess, name, {std::to_string(settings_.mcpGain)}};
     }
-    if (parameter == rx::kModeParameter) {
-        return Reply{rx::kOk, name, {settings_.mode == StreakMode::kFocus ? "Focus" : "Operate"}};
+    if (parameter == rx::kMode) {
+        const auto mode = settings_.mode == StreakMode::kFocus ? rx::kFocus : rx::kOperate;
+        return Reply{rx::kSuccess, name, {std::string(mode)}};
     }
-    if (parameter == rx::kShutterParameter) {
-        return Reply{rx::kOk, name, {settings_.shutterOpen ? "Open" : "Closed"}};
+    if (parameter == rx::kShutter) {
+        return Reply{rx::kSuccess, name,
+                     {std::string(settings_.shutterOpen ? rx::kOpen : rx::kClosed)}};
     }
-    return Reply{rx::kUnknown, name, {}};
+    return Reply{rx::kUnknownName, name, {}};
 }
 
-rx::Reply StreakUnitModel::set(const std::string& name, std::string_view parameter,
+StreakUnitReply StreakUnitModel::set(const std::string& name, std::string_view parameter,
                                const std::string& value) {
-    if (parameter == rx::kTimeRangeParameter) {
-        const auto wanted = rx::parseTimeRange(value);
+    if (parameter == rx::kTimeRange) {
+        const auto wanted = rx::secondsOfTimeRange(value);
         if (!wanted) return Reply{rx::kOutOfRange, name, {}};
         for (const std::string& spelling : timeRanges_) {
-            const auto choice = rx::parseTimeRange(spelling);
+            const auto choice = rx::secondsOfTimeRange(spelling);
             if (choice && std::fabs(*choice - *wanted) <= 1e-6 * *choice) {
                 settings_.timeRange = *choice;
-                return Reply{rx::kOk, name, {}};
+                return Reply{rx::kSuccess, name, {}};
             }
         }
         return Reply{rx::kOutOfRange, name, {}};
     }
-    if (parameter == rx::kMcpGainParameter) {
+    if (parameter == rx::kMcpGain) {
         const auto gain = integer(value);
         if (!gain || *gain < mcpGainMin_ || *gain > mcpGainMax_) {
             return Reply{rx::kOutOfRange, name, {}};
         }
         settings_.mcpGain = *gain;
-        return Reply{rx::kOk, name, {}};
+        return Reply{rx::kSuccess, name, {}};
     }
-    if (parameter == rx::kModeParameter) {
-        if (value == "Focus") {
+    if (parameter == rx::kMode) {
+        if (value == rx::kFocus) {
             settings_.mode = StreakMode::kFocus;
-        } else if (value == "Operate") {
+        } else if (value == rx::kOperate) {
             settings_.mode = StreakMode::kOperate;
         } else {
             return Reply{rx::kOutOfRange, name, {}};
         }
-        return Reply{rx::kOk, name, {}};
+        return Reply{rx::kSuccess, name, {}};
     }
-    if (parameter == rx::kShutterParameter) {
-        if (value != "Open" && value != "Closed") return Reply{rx::kOutOfRange, name, {}};
-        settings_.shutterOpen = value == "Open";
-        return Reply{rx::kOk, name, {}};
+    if (parameter == rx::kShutter) {
+        if (value != rx::kOpen && value != rx::kClosed) return Reply{rx::kOutOfRange, name, {}};
+        settings_.shutterOpen = value == rx::kOpen;
+        return Reply{rx::kSuccess, name, {}};
     }
-    return Reply{rx::kUnknown, name, {}};
+    return Reply{rx::kUnknownName, name, {}};
 }
 
-rx::Reply StreakUnitModel::info(const std::string& name, std::string_view parameter) {
+StreakUnitReply StreakUnitModel::info(const std::string& name, std::string_view parameter) {
     // Label, current value, type, two flags (enabled, visible), then the details.
     auto head = [&](std::string current, int type) {
         return std::vector<std::string>{std::string(parameter), std::move(current),
                                         std::to_string(type), "1", "1"};
     };
     auto list = [&](std::string current, const std::vector<std::string>& entries) {
-        auto values = head(std::move(current), rx::kParameterTypeList);
+        auto values = head(std::move(current), rx::kTypeList);
         values.push_back(std::to_string(entries.size()));
         values.insert(values.end(), entries.begin(), entries.end());
-        return Reply{rx::kOk, name, values};
+        return Reply{rx::kSuccess, name, values};
     };
-    if (parameter == rx::kTimeRangeParameter) return list(timeRangeSpelling(), timeRanges_);
-    if (parameter == rx::kModeParameter) {
-        return list(get(name, parameter).values.front(), {"Focus", "Operate"});
+    if (parameter == rx::kTimeRange) return list(timeRangeSpelling(), timeRanges_);
+    if (parameter == rx::kMode) {
+        return list(get(name, parameter).values.front(),
+                    {std::string(rx::kFocus), std::string(rx::kOperate)});
     }
-    if (parameter == rx::kShutterParameter) {
-        return list(get(name, parameter).values.front(), {"Closed", "Open"});
+    if (parameter == rx::kShutter) {
+        return list(get(name, parameter).values.front(),
+                    {std::string(rx::kClosed), std::string(rx::kOpen)});
     }
-    if (parameter == rx::kMcpGainParameter) {
-        auto values = head(std::to_string(settings_.mcpGain), rx::kParameterTypeNumeric);
+    if (parameter == rx::kMcpGain) {
+        auto values = head(std::to_string(settings_.mcpGain), rx::kTypeNumber);
         values.push_back(std::to_string(mcpGainMin_));
         values.push_back(std::to_string(mcpGainMax_));
         values.push_back("1");
-        return Reply{rx::kOk, name, values};
+        return Reply{rx::kSuccess, name, values};
     }
-    return Reply{rx::kUnknown, name, {}};
+    return Reply{rx::kUnknownName, name, {}};
 }
 
 }  // namespace cup::sim

@@ -5,23 +5,30 @@
 #include <string>
 #include <string_view>
 
-#include <cup/drivers/remoteex_protocol.h>
+#include <cup/sim/protocol/remoteex_manual.h>
 #include <cup/sim/streak_unit_server.h>
 
 namespace cup::sim {
+
+// One reply: code, the command's name, values.
+struct StreakUnitReply {
+    int code = remoteex::kSuccess;
+    std::string name;
+    std::vector<std::string> values;
+};
 
 class StreakUnitModel {
 public:
     explicit StreakUnitModel(const StreakUnitServerConfig& config);
 
-    drivers::remoteex::Reply handle(std::string_view line);
+    StreakUnitReply handle(std::string_view line);
 
     const StreakSettings& settings() const { return settings_; }
     bool applicationStarted() const { return appStarted_; }
 
 private:
-    using Reply = drivers::remoteex::Reply;
-    Reply deviceCommand(const drivers::remoteex::Command& command);
+    using Reply = StreakUnitReply;
+    Reply deviceCommand(const remoteex::Request& command);
     Reply get(const std::string& name, std::string_view parameter);
     Reply set(const std::string& name, std::string_view parameter, const std::string& value);
     Reply info(const std::string& name, std::string_view parameter);

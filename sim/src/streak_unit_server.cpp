@@ -21,19 +21,19 @@
 
 #include <spdlog/spdlog.h>
 
-#include <cup/drivers/remoteex_protocol.h>
-
 #include "streak_unit_model.h"
 
 namespace cup::sim {
 
 namespace {
 
-namespace rx = drivers::remoteex;
+namespace rx = remoteex;
 using Clock = std::chrono::steady_clock;
 
 constexpr std::chrono::milliseconds kIdlePoll{50};
-constexpr const char* kNotRemoteEx = "#simulated protocol error: this is no RemoteEx reply\r";
+// Line noise as a unit behind a bad serial link sends it: bytes that are neither ASCII nor
+// UTF-8 (0xff 0xfe), which every layer that quotes the line must survive.
+constexpr const char* kNotRemoteEx = "#simulated protocol error: \xff\xfe is no RemoteEx reply\r";
 
 // A knob with a count: -1 hits every command, n > 0 the next n, 0 none.
 bool consume(std::int64_t& count) {
@@ -80,7 +80,7 @@ struct StreakUnitServer::Impl {
     struct Client {
         int fd = -1;
         bool dataPort = false;
-        rx::LineSplitter lines;
+        rx::LineReader lines;
         std::string lastReply;
         std::deque<Outgoing> outbox;
     };
@@ -196,7 +196,7 @@ void StreakUnitServer::Impl::accept(int listener, bool isDataPort) {
         client.fd = fd;
         client.dataPort = isDataPort;
         const std::string greeting =
-            std::string(isDataPort ? rx::kDataGreeting : rx::kGreeting) + rx::kTerminator;
+            std::string(isDataPort ? rx::kDataGreeting : rx::kCommandGreeting) + rx::kLineEnd;
         queue(client, greeting, Clock::now());
         clients.push_back(std::move(client));
     }
@@ -213,8 +213,8 @@ void StreakUnitServer::Impl::receive(Client& client) {
         }
         if (got < 0) return;
         if (client.dataPort) continue;  // the data port only greets
-        client.lines.append(std::string_view(buffer.data(), static_cast<std::size_t>(got)));
-        while (auto line = client.lines.next()) {
+        client.lines.add(std::string_view(buffer.data(), static_cast<std::size_t>(got)));
+        while (auto line = client.lines.line()) {
             if (!line->empty()) answer(client, *line);
         }
     }
@@ -226,14 +226,14 @@ void StreakUnitServer::Impl::answer(Client& client, std::string_view line) {
     log.emplace_back(line);
     if (log.size() > 64) log.pop_front();
     if (consume(faults.noReply)) return;
-    rx::Reply reply;
+    StreakUnitReply reply;
     if (faults.failWith != 0 && consume(faults.failCount)) {
-        auto parsed = rx::parseCommand(line);
-        reply = rx::Reply{faults.failWith, parsed ? parsed->name : "Unknown", {}};
+        auto parsed = rx::parseRequest(line);
+        reply = StreakUnitReply{faults.failWith, parsed ? parsed->name : "Unknown", {}};
     } else {
         reply = model.handle(line);
     }
-    const std::string replyLine = rx::formatReply(reply);
+    const std::string replyLine = rx::replyLine(reply.code, reply.name, reply.values);
     auto due = Clock::now();
     if (faults.latency.count() > 0 && consume(faults.latencyCount)) due += faults.latency;
     if (consume(faults.staleReply) && !client.lastReply.empty()) queue(client, client.lastReply, due);
@@ -278,14 +278,14 @@ Expected<std::unique_ptr<StreakUnitServer>> StreakUnitServer::start(StreakUnitSe
     }
     bool known = false;
     for (const std::string& spelling : config.timeRanges) {
-        const auto seconds = rx::parseTimeRange(spelling);
+        const auto seconds = rx::secondsOfTimeRange(spelling);
         if (!seconds) return fail(Error::invalidParams("time_ranges", "like '500 ps'", spelling));
         known = known || std::fabs(*seconds - config.initial.timeRange) <=
                              1e-6 * config.initial.timeRange;
     }
     if (!known) {
         return fail(Error::invalidParams("initial.time_range", "one of time_ranges",
-                                         rx::formatTimeRange(config.initial.timeRange)));
+                                         rx::spellTimeRange(config.initial.timeRange)));
     }
     auto impl = std::make_unique<Impl>(config);
     auto command = listenOn(config.host, config.port, impl->port);
@@ -376,7 +376,7 @@ void StreakUnitServer::sendAsync(int code, const std::string& name,
                                  const std::vector<std::string>& values) {
     {
         std::lock_guard<std::mutex> lock(impl_->mutex);
-        impl_->asyncLines.push_back(rx::formatReply(rx::Reply{code, name, values}));
+        impl_->asyncLines.push_back(rx::replyLine(code, name, values));
     }
     impl_->wake();
 }

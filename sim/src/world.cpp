@@ -156,6 +156,12 @@ Status World::setCommandedDelay(double delay) {
 double World::trueDelay() const { return commandedDelay_ - config_.interferometer.delayZeroOffset; }
 
 Status World::setIllumination(const Illumination& illumination) {
+    if (illumination.kind == IlluminationKind::kFlat &&
+        !(std::isfinite(illumination.flatPhotoelectrons) &&
+          illumination.flatPhotoelectrons >= 0 && illumination.flatPhotoelectrons <= 1e9)) {
+        return Error::invalidParams("level", "a flat lamp level of 0 to 1e9 photoelectrons",
+                                    illumination.flatPhotoelectrons);
+    }
     if (illumination.kind == IlluminationKind::kPoint) {
         const double maxColumn = static_cast<double>(config_.geometry.width - 1);
         const double maxRow = static_cast<double>(config_.geometry.height - 1);
@@ -292,7 +298,7 @@ double exposeLightSpring(const WorldConfig& config, const ShotPlan& plan,
     return photonScale;
 }
 
-// The uniform and point lamps: constant in time, so their count spreads evenly over the sweep
+// The uniform, flat and point lamps: constant in time, so their count spreads evenly over the sweep
 // window (Operate) or all lands at the start position (Focus).
 double exposeLamp(const WorldConfig& config, const Illumination& illumination,
                   const core::Image& imagedMask, bool focus, double frameInterval,
@@ -316,8 +322,10 @@ double exposeLamp(const WorldConfig& config, const Illumination& illumination,
                                [&](double) { return std::array<double, 1>{share}; });
     integrateSweep(std::span(&image, 1), samples, photoelectrons);
     blurSensor(photoelectrons, config.optics.sensorBlurSigmaPx);
-    const double photonScale =
-        point ? config.sensor.pointPhotoelectrons : config.sensor.uniformPhotoelectrons;
+    const double photonScale = point ? config.sensor.pointPhotoelectrons
+                               : illumination.kind == IlluminationKind::kFlat
+                                   ? illumination.flatPhotoelectrons
+                                   : config.sensor.uniformPhotoelectrons;
     scaleImage(photoelectrons, photonScale);
     return photonScale;
 }
@@ -337,6 +345,7 @@ Expected<Shot> World::render(std::uint64_t shotIndex) const {
                 break;
             case IlluminationKind::kUniform:
             case IlluminationKind::kPoint:
+            case IlluminationKind::kFlat:
                 photonScale = exposeLamp(config_, illumination_, imagedMask_, focus,
                                          plan.truth.frameInterval, photoelectrons);
                 break;

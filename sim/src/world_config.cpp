@@ -38,9 +38,14 @@ Status requirePositive(double value, const char* key, const char* expected) {
 Status requireOffset(const PixelOffset& offset, double limit, const char* key) {
     if (!finite(offset.x) || !finite(offset.y) || std::abs(offset.x) > limit ||
         std::abs(offset.y) > limit) {
+        // Appended piece by piece: GCC 12's -Wrestrict misfires on "[" + string&& at -O2.
+        std::string given = "[";
+        given += toString(offset.x);
+        given += ", ";
+        given += toString(offset.y);
+        given += "]";
         return Error::invalidParams(
-            key, "a finite [x, y] pixel offset within ±" + toString(limit),
-            std::string("[") + toString(offset.x) + ", " + toString(offset.y) + "]");
+            key, "a finite [x, y] pixel offset within ±" + toString(limit), given);
     }
     return ok();
 }

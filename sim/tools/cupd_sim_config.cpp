@@ -70,6 +70,41 @@ Status readSimulatorBlock(const Json& doc, SimLabConfig& lab) {
     return ok();
 }
 
+// The settings the simulated devices take from the lab config as they stand there: where the
+// config leaves one out, the simulator keeps its own (its manuals), not the driver's default,
+// so that the two are compared rather than copied. The driver's parser has checked the block.
+Status takeDeviceSettings(const Json& devices, SimLabConfig& lab) {
+    const Json& stageBlock = devices.at("stage");
+    if (stageBlock.contains("word_order")) {
+        const auto order = stage::parseWordOrder(stageBlock["word_order"].get<std::string>());
+        if (!order) {
+            return Error::invalidParams("devices.stage.word_order", "high_first or low_first",
+                                        stageBlock["word_order"].dump());
+        }
+        lab.stageWordOrder = *order;
+    }
+    if (stageBlock.contains("nm_per_count")) {
+        lab.stageNmPerCount = stageBlock["nm_per_count"].get<double>();
+    }
+    if (stageBlock.contains("registers")) {
+        auto map = stage::readRegisterMap(stageBlock["registers"], "devices.stage.registers");
+        if (!map) return fail(std::move(map).error());
+        lab.stageMap = *map;
+    }
+    const Json& dmdBlock = devices.at("dmd");
+    if (dmdBlock.contains("pixel_byte_order")) {
+        const auto order =
+            dlpc900::parsePixelByteOrder(dmdBlock["pixel_byte_order"].get<std::string>());
+        if (!order) {
+            return Error::invalidParams("devices.dmd.pixel_byte_order",
+                                        "ti_reference, big_endian or little_endian",
+                                        dmdBlock["pixel_byte_order"].dump());
+        }
+        lab.dmdPixelByteOrder = *order;
+    }
+    return ok();
+}
+
 Status takeEndpoints(const drivers::LabDeviceConfig& devices, SimLabConfig& lab) {
     if (!devices.camera) return missing("devices.camera", "the simulated camera's address");
     if (!devices.stage) return missing("devices.stage", "the simulated stage's host and port");
@@ -89,9 +124,6 @@ Status takeEndpoints(const drivers::LabDeviceConfig& devices, SimLabConfig& lab)
     lab.stageHost = stage.endpoint.host;
     lab.stagePort = stage.endpoint.port;
     lab.stageZeroPositionUm = stage.zeroPositionUm;
-    lab.stageMap = stage.map;
-    lab.stageWordOrder = stage.wordOrder;
-    lab.stageNmPerCount = stage.nmPerCount;
 
     const drivers::RemoteExConfig& streak = *devices.streak;
     CUP_TRY(requireLoopback("devices.streak.host", streak.host));
@@ -147,6 +179,7 @@ Expected<CupdSimSetup> loadCupdSimSetup(const CupdSimOptions& options) {
     auto devices = drivers::parseDeviceConfig(doc["devices"], "devices");
     if (!devices) return fail(std::move(devices).error());
     CUP_TRY(takeEndpoints(*devices, setup.lab));
+    CUP_TRY(takeDeviceSettings(doc.at("devices"), setup.lab));
     if (options.cameraAddress) setup.lab.cameraAddress = *options.cameraAddress;
     return setup;
 }

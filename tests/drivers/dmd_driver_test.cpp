@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cup/core/mask.h>
+#include <cup/drivers/device_config.h>
 
 #include "dmd_test_rig.h"
 
@@ -15,6 +16,7 @@ namespace cup::test {
 namespace {
 namespace CUP_TEST_FILE_SCOPE {
 
+using Json = nlohmann::json;
 using drivers::BitPattern;
 using drivers::DeviceState;
 using drivers::MaskOrigin;
@@ -176,6 +178,68 @@ TEST_P(DmdDriver, ANewMaskReplacesTheOldOne) {
     ASSERT_TRUE(shown);
     EXPECT_EQ(*shown, generated(256, 256, 2, 0.25));
     EXPECT_EQ(rig.emulator->snapshot().imagesDecoded, 2u);
+}
+
+// The order of a pixel's bytes is unverified on hardware (DEVICES notes in the README), so
+// the driver takes it from its config and the emulator from its own: alike, every order shows
+// the mask; a driver whose order differs from the emulator's leaves the mirrors wrong.
+struct PixelOrders {
+    drivers::dlpc900::PixelByteOrder driver;
+    sim::dlpc900::PixelByteOrder emulator;
+};
+constexpr PixelOrders kPixelOrders[] = {
+    {drivers::dlpc900::PixelByteOrder::kTiReference, sim::dlpc900::PixelByteOrder::kTiReference},
+    {drivers::dlpc900::PixelByteOrder::kBigEndian, sim::dlpc900::PixelByteOrder::kBigEndian},
+    {drivers::dlpc900::PixelByteOrder::kLittleEndian, sim::dlpc900::PixelByteOrder::kLittleEndian},
+};
+
+TEST_P(DmdDriver, EveryPixelByteOrderShowsTheMaskOnAnEmulatorConfiguredAlike) {
+    for (const auto& orders : kPixelOrders) {
+        SCOPED_TRACE(std::string(drivers::dlpc900::toString(orders.driver)));
+        EXPECT_EQ(drivers::dlpc900::toString(orders.driver),
+                  sim::dlpc900::toString(orders.emulator));
+        sim::Dlpc900EmulatorConfig emulated;
+        emulated.geometry = smallMirrors();
+        emulated.pixelByteOrder = orders.emulator;
+        DmdRig rig(GetParam(), drivers::Milliseconds{1000}, {}, emulated, orders.driver);
+        ASSERT_TRUE(rig.dmd->connect());
+        ASSERT_TRUE(rig.dmd->loadMask(7));
+        auto shown = rig.shownWindow(drivers::centredOrigin(smallArray(), 256, 256), 256, 256);
+        ASSERT_TRUE(shown);
+        EXPECT_EQ(*shown, generated(256, 256, 7));
+    }
+}
+
+TEST_P(DmdDriver, APixelByteOrderOtherThanTheEmulatorsShowsTheWrongMirrors) {
+    sim::Dlpc900EmulatorConfig emulated;  // TI's order
+    emulated.geometry = smallMirrors();
+    DmdRig rig(GetParam(), drivers::Milliseconds{1000}, {}, emulated,
+               drivers::dlpc900::PixelByteOrder::kLittleEndian);
+    ASSERT_TRUE(rig.dmd->connect());
+    ASSERT_TRUE(rig.dmd->loadMask(7)) << "the bytes are well formed, only in another order";
+    auto shown = rig.shownWindow(drivers::centredOrigin(smallArray(), 256, 256), 256, 256);
+    ASSERT_TRUE(shown);
+    EXPECT_EQ(onCount(*shown), 0u) << "bit 0 went first, where TI's order keeps bits 8–15";
+}
+
+TEST(DmdConfig, PixelByteOrderIsReadFromTheDmdBlockWithTisOrderByDefault) {
+    Json dmd = {{"backend", "dlpc900"}, {"transport", "hid-tcp"}, {"host", "127.0.0.5"},
+                {"port", 4900}};
+    auto parsed = drivers::parseDeviceConfig(Json{{"dmd", dmd}});
+    ASSERT_TRUE(parsed) << parsed.error().message;
+    EXPECT_EQ(parsed->dmd->dmd.pixelByteOrder, drivers::dlpc900::PixelByteOrder::kTiReference);
+    for (const auto& orders : kPixelOrders) {
+        dmd["pixel_byte_order"] = std::string(sim::dlpc900::toString(orders.emulator));
+        parsed = drivers::parseDeviceConfig(Json{{"dmd", dmd}});
+        ASSERT_TRUE(parsed) << parsed.error().message;
+        EXPECT_EQ(parsed->dmd->dmd.pixelByteOrder, orders.driver);
+    }
+    dmd["pixel_byte_order"] = "bgr";
+    parsed = drivers::parseDeviceConfig(Json{{"dmd", dmd}});
+    ASSERT_FALSE(parsed);
+    EXPECT_EQ(parsed.error().code, ErrorCode::kInvalidParams);
+    EXPECT_NE(parsed.error().message.find("devices.dmd.pixel_byte_order"), std::string::npos)
+        << parsed.error().message;
 }
 
 INSTANTIATE_TEST_SUITE_P(Dmd, DmdDriver,

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <limits>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -108,6 +109,45 @@ TEST(Erle, RoundTripRandom24BitPixels) {
         EXPECT_EQ((packed->at(7, 123) >> n) & 1u, planes[n].at(7, 123)) << "bit-plane " << n;
     }
     expectRoundTrip(*packed, "24 random bit planes");
+}
+
+// Each pixel byte order of the driver's encoder against the emulator's decoder told the same
+// order (by its config spelling): 24 random bit planes come back whole; told another order,
+// they do not. The pixel 0x0B0A0C shows where each byte goes, against the orders' definitions.
+TEST(Erle, EveryPixelByteOrderRoundTripsWithTheEmulatorToldTheSame) {
+    struct Case {
+        PixelByteOrder order;
+        Bytes wire;  // of the pixel 0x0B0A0C: bits 16–23 = 0B, 8–15 = 0A, 0–7 = 0C
+    };
+    const Case cases[] = {{PixelByteOrder::kTiReference, {0x0A, 0x0B, 0x0C}},
+                          {PixelByteOrder::kBigEndian, {0x0B, 0x0A, 0x0C}},
+                          {PixelByteOrder::kLittleEndian, {0x0C, 0x0A, 0x0B}}};
+    std::mt19937 random(5);
+    std::vector<std::uint32_t> pixels(53 * 31);
+    for (auto& p : pixels) p = random() & 0xFFFFFF;
+    const auto image = imageOf(31, 53, pixels);
+    for (const Case& c : cases) {
+        const auto order = std::string(toString(c.order));
+        SCOPED_TRACE(order);
+        const auto simOrder = sim::dlpc900::parsePixelByteOrder(order);
+        ASSERT_TRUE(simOrder) << "the emulator has no order '" << order << "'";
+        const auto one = encodeErle(imageOf(1, 1, {0x0B0A0C}), c.order);
+        EXPECT_EQ(one, (Bytes{0x01, c.wire[0], c.wire[1], c.wire[2], 0x00, 0x01, 0x00}));
+        const auto encoded = encodeErle(image, c.order);
+        auto decoded = sim::decodeErle(encoded, image.width, image.height, *simOrder);
+        ASSERT_TRUE(decoded) << decoded.error().message;
+        EXPECT_EQ(*decoded, image.pixels);
+        for (const Case& other : cases) {
+            if (other.order == c.order) continue;
+            const auto otherOrder = sim::dlpc900::parsePixelByteOrder(toString(other.order));
+            ASSERT_TRUE(otherOrder);
+            auto misread = sim::decodeErle(encoded, image.width, image.height, *otherOrder);
+            ASSERT_TRUE(misread);
+            EXPECT_NE(*misread, image.pixels) << "read as " << toString(other.order);
+        }
+    }
+    EXPECT_EQ(encodeErle(image), encodeErle(image, PixelByteOrder::kTiReference))
+        << "TI's reference order is the default";
 }
 
 TEST(Erle, RoundTripAllOnAndStripesAtDmdSize) {

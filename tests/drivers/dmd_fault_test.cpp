@@ -46,7 +46,7 @@ protected:
 
     static sim::Dlpc900EmulatorConfig small() {
         sim::Dlpc900EmulatorConfig config;
-        config.geometry = smallArray();
+        config.geometry = smallMirrors();
         return config;
     }
 

@@ -1,6 +1,8 @@
 #pragma once
 // Shared set-up of the DMD tests: an emulated DLPC900 and the real driver in front of it,
-// over the in-process transport or over hid-tcp on 127.0.0.1 (a free port).
+// over the in-process transport or over hid-tcp on 127.0.0.1 (a free port). The emulator
+// speaks its own transcription of TI's protocol (sim/include/cup/sim/protocol/
+// dlpc900_manual.h), so these tests compare the driver's bytes with the manual's.
 
 #include <chrono>
 #include <memory>
@@ -38,6 +40,7 @@ inline std::size_t onCount(const drivers::BitPattern& pattern) {
 // A mirror array a sixteenth of the DLP6500's, for tests about the protocol rather than the
 // image: the same commands, uploads in milliseconds even in sanitizer builds.
 inline drivers::DmdGeometry smallArray() { return {270, 480}; }
+inline sim::dlpc900::MirrorArray smallMirrors() { return {270, 480}; }  // the emulator's
 
 struct DmdRig {
     std::unique_ptr<sim::Dlpc900Emulator> emulator;
@@ -45,12 +48,14 @@ struct DmdRig {
     std::unique_ptr<drivers::Dmd> dmd;
 
     explicit DmdRig(DmdWire wire, drivers::Milliseconds timeout = drivers::Milliseconds{1000},
-                    drivers::DmdSettings settings = {}, sim::Dlpc900EmulatorConfig emulated = {})
+                    drivers::DmdSettings settings = {}, sim::Dlpc900EmulatorConfig emulated = {},
+                    std::optional<drivers::dlpc900::PixelByteOrder> pixelByteOrder = {})
         : emulator(std::make_unique<sim::Dlpc900Emulator>(std::move(emulated))) {
-        settings.geometry = emulator->config().geometry;
+        settings.geometry = {emulator->config().geometry.height, emulator->config().geometry.width};
         drivers::Dlpc900DmdConfig config;
         config.timeout = timeout;
         config.settings = settings;
+        if (pixelByteOrder) config.pixelByteOrder = *pixelByteOrder;  // else the driver's default
         std::unique_ptr<drivers::HidTransport> transport;
         if (wire == DmdWire::kHidTcp) {
             auto started = sim::DmdHidTcpServer::start(*emulator, {"127.0.0.1", 0});

@@ -295,7 +295,7 @@ TEST_F(StageDriver, WordOrderAndScaleHoldOverTheWire) {
     stage_.reset();
     sim_.reset();
     auto simConfig = fastStageConfig();
-    simConfig.wordOrder = drivers::StageWordOrder::kLowWordFirst;
+    simConfig.wordOrder = sim::stage::WordOrder::kLowWordFirst;
     simConfig.nmPerCount = 2.5;
     startSimulator(simConfig);
     auto config = driverConfigFor(*sim_);

@@ -1,5 +1,8 @@
+# protocol_manual_test speaks to the simulated stage with libmodbus itself.
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 cup_add_test_executable(sim_tests sim
     SOURCES
+        protocol_manual_test.cpp
         world_test.cpp
         world_sweep_test.cpp
         world_noise_test.cpp
@@ -7,7 +10,7 @@ cup_add_test_executable(sim_tests sim
         world_source_test.cpp
         world_config_test.cpp
         lab_config_test.cpp
-    LIBS cup::sim cup::core)
+    LIBS cup::sim cup::core PkgConfig::MODBUS)
 
 # SimLab and cupd-sim through the real drivers. Each case runs as its own process in its own
 # network namespace with 127.0.0.8 on its lo (tests/support/netns_run.sh, as the camera tests

@@ -16,7 +16,7 @@ using Json = nlohmann::json;
 
 std::string fieldOf(const Error& error) {
     auto it = error.data.find("field");
-    return it == error.data.end() ? std::string() : toString(it->second);
+    return it == error.data.end() ? std::string() : cup::toString(it->second);
 }
 
 template <typename T>

@@ -77,12 +77,14 @@ protected:
     }
 
     // Starts the lab and builds (not connects) its drivers; `tweak` may change the devices
-    // block first (shorter timeouts for fault tests).
+    // block first (shorter timeouts for fault tests), `configure` the lab's own settings.
     void startLab(sim::WorldConfig world = smallWorld(),
-                  const std::function<void(Json&)>& tweak = {}) {
+                  const std::function<void(Json&)>& tweak = {},
+                  const std::function<void(sim::SimLabConfig&)>& configure = {}) {
         sim::SimLabConfig config;
         config.world = world;
         config.cameraAddress = cameraAddress_;
+        if (configure) configure(config);
         auto started = sim::SimLab::start(config);
         ASSERT_TRUE(started) << started.error().describe();
         lab_ = std::move(*started);

@@ -7,7 +7,6 @@
 
 #include <cup/core/mask.h>
 #include <cup/core/units.h>
-#include <cup/drivers/delay_line.h>
 #include <cup/drivers/dmd_pattern.h>
 
 #include "lab_test_fixture.h"
@@ -62,6 +61,43 @@ TEST_F(SimLabTest, MaskUploadedThroughTheDmdDriverIsTheWorldsMask) {
     EXPECT_TRUE(sameImage(lab_->nominalMask(), ones));
 }
 
+// The DLPC900's pixel byte order is unverified on hardware, so both ends take it as a setting:
+// a lab told little-endian writes it into its devices block, and the driver that reads the
+// block uploads what that emulator shows. (With bits 0–7 first, a driver that ignored the
+// setting would leave the mask dark.)
+TEST_F(SimLabTest, DmdPixelByteOrderReachesTheDriverThroughTheDevicesBlock) {
+    startLab(smallWorld(), {}, [](sim::SimLabConfig& c) {
+        c.dmdPixelByteOrder = sim::dlpc900::PixelByteOrder::kLittleEndian;
+    });
+    EXPECT_EQ(lab_->deviceConfig()["dmd"]["pixel_byte_order"], "little_endian");
+    connectAll();
+    auto shown = devices_.dmd->loadMask(5, 0.5);
+    ASSERT_TRUE(shown) << shown.error().describe();
+    EXPECT_TRUE(sameImage(lab_->nominalMask(), *core::randomBinaryMask(64, 64, 5, 0.5)));
+}
+
+// A lab left at its manuals' settings says nothing of them: the drivers' defaults must be the
+// same numbers, and the tests through this block (mask, delay, sweep) check that they are.
+TEST_F(SimLabTest, DefaultLabLeavesProtocolSettingsToTheDriversDefaults) {
+    startLab();
+    const Json devices = lab_->deviceConfig();
+    EXPECT_FALSE(devices["dmd"].contains("pixel_byte_order"));
+    for (const char* key : {"registers", "word_order", "nm_per_count"}) {
+        EXPECT_FALSE(devices["stage"].contains(key)) << key;
+    }
+}
+
+// δt = 2·Δx/c, each side with its own numbers: the driver turns a delay into a carriage
+// position, the lab turns the carriage's position back into the light's delay.
+TEST_F(SimLabTest, FifteenMicrometresOfStageTravelDelayTheLightBy100Femtoseconds) {
+    startLab();
+    connectAll();
+    ASSERT_TRUE(devices_.stage->moveTo(15.0));  // the lab's stage zero is at 0 µm
+    EXPECT_NEAR(lab_->truth()["commanded_delay_fs"].get<double>(), 100.069, 0.01);
+    ASSERT_TRUE(devices_.stage->moveToDelay(100.069));
+    EXPECT_NEAR(lab_->truth()["stage_position_um"].get<double>(), 15.0, 0.002);
+}
+
 TEST_F(SimLabTest, StageDriverSetsTheWorldsCommandedDelay) {
     sim::WorldConfig world = smallWorld();
     world.interferometer.delayZeroOffset = 5e-15;
@@ -73,8 +109,8 @@ TEST_F(SimLabTest, StageDriverSetsTheWorldsCommandedDelay) {
     // One controller count is 1 nm: 0.0067 fs.
     EXPECT_NEAR(truth["commanded_delay_fs"].get<double>(), 30.0, 0.01);
     EXPECT_NEAR(truth["true_delay_fs"].get<double>(), 25.0, 0.01);
-    EXPECT_NEAR(truth["stage_position_um"].get<double>(), 30.0 / drivers::kDelayFsPerStageUm,
-                0.002);
+    // 30 fs · c / 2 = 4.49689 µm of travel.
+    EXPECT_NEAR(truth["stage_position_um"].get<double>(), 4.49689, 0.002);
 
     ASSERT_TRUE(devices_.stage->moveToDelay(60.0));
     EXPECT_NEAR(lab_->truth()["commanded_delay_fs"].get<double>(), 60.0, 0.01);

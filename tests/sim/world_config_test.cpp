@@ -19,7 +19,7 @@ using test::makeWorld;
 
 std::string fieldOf(const Error& error) {
     auto it = error.data.find("field");
-    return it == error.data.end() ? std::string() : toString(it->second);
+    return it == error.data.end() ? std::string() : cup::toString(it->second);
 }
 
 std::string rejectedField(const WorldConfig& config) {

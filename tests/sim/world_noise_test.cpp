@@ -64,6 +64,23 @@ TEST(World, FlatExposureMeanAndVarianceMatchTheSensorModel) {
     expectFlatFieldStatistics(config, 2000);
 }
 
+// calibrate.gain relies on this: in Operate mode the flat lamp puts its level on every sensor
+// row that all frames of the sweep reach, away from the blurred edges.
+TEST(World, FlatLampInOperateLightsTheSweptRowsAtItsLevel) {
+    WorldConfig config;
+    config.geometry = {64, 48, 8, units::psToSeconds(2), 1};
+    World world = makeWorld(config);
+    ASSERT_EQ(world.streak().mode, StreakMode::kOperate);
+    ASSERT_TRUE(world.setIllumination(Illumination::flat(1234)));
+    const Shot shot = renderShot(world, 0);
+    const Region swept{7 + 4, 64 - 4, 4, 48 - 4};  // rows s·(B − 1) … H − 1, 4 px in
+    const Moments m =
+        moments(swept, pixels(shot.expectedElectrons), pixels(shot.expectedElectrons), 0);
+    EXPECT_NEAR(m.mean, 1234, 1e-3 * 1234);
+    EXPECT_LT(std::sqrt(std::max(m.variance, 0.0)), 1e-3 * 1234);  // round-off can go below 0
+    EXPECT_FALSE(world.setIllumination(Illumination::flat(-1)));
+}
+
 TEST(World, FlatExposureWithoutExcessNoiseIsPoissonPlusRead) {
     WorldConfig config;
     config.geometry = {200, 200, 8, units::psToSeconds(2), 1};

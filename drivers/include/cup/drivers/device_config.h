@@ -30,7 +30,8 @@
 //                "vendor_id": "0x0451", "product_id": "0xC900", "serial": "",
 //                "host": "127.0.0.5", "port": 4900, "mask_width": 256, "mask_height": 256,
 //                "mask_origin": [row, column], "timeout_ms": 2000}
-//                (also exposure_us, upload_timeout_ms; host must be loopback for hid-tcp)
+//                (also exposure_us, upload_timeout_ms, pixel_byte_order "ti_reference" |
+//                "big_endian" | "little_endian"; host must be loopback for hid-tcp)
 //   }
 // Every device is optional: one that is absent is simply not configured (its methods answer
 // -32001). Each block needs its "backend"; the camera its address, the stage its host (tcp) or

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include <cup/drivers/dmd.h>
+#include <cup/drivers/dmd_image.h>
 #include <cup/drivers/hid_transport.h>
 
 namespace cup::drivers {
@@ -15,6 +16,9 @@ struct Dlpc900DmdConfig {
     std::string name = "dmd";
     Milliseconds timeout{2000};  // each call, and a connect's handshake
     DmdSettings settings;
+    // How a pixel's three bytes go on the wire (dmd_image.h): TI's reference order unless
+    // the lab finds its controller wants another (devices.dmd.pixel_byte_order).
+    dlpc900::PixelByteOrder pixelByteOrder = dlpc900::PixelByteOrder::kTiReference;
 };
 
 std::unique_ptr<Dmd> makeDlpc900Dmd(Dlpc900DmdConfig config,

@@ -11,16 +11,18 @@
 //   12–19 reserved, FF × 8                    27–47 reserved, 00 × 21
 //
 // Bit-plane n of a packed image is bit n of each 24-bit pixel value; the LUT's "bit position"
-// names it. On the wire a pixel is three bytes, in the order TI's reference compressor writes
-// them: bits 8–15, then 16–23, then 0–7 (TI's G0–G7 = bits 0–7 go last). A single pattern at
-// bit 0 is therefore the third byte — which TI's and the community's encoders agree on; the
-// order of the other two bytes is taken from TI's code and has not been checked on hardware.
+// names it. On the wire a pixel is three bytes, by default in the order TI's reference
+// compressor writes them: bits 8–15, then 16–23, then 0–7 (TI's G0–G7 = bits 0–7 go last). A
+// single pattern at bit 0 is therefore the third byte — which TI's and the community's encoders
+// agree on; the order of the other two bytes is taken from TI's code and has not been checked
+// on hardware, so it is a setting (PixelByteOrder, devices.dmd.pixel_byte_order).
 // Value types and pure functions; thread-safe.
 
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include <cup/core/expected.h>
@@ -31,8 +33,17 @@ namespace cup::drivers::dlpc900 {
 inline constexpr std::size_t kImageHeaderBytes = 48;
 inline constexpr std::size_t kBitPlanesPerImage = 24;
 inline constexpr std::array<std::uint8_t, 4> kImageSignature = {0x53, 0x70, 0x6C, 0x64};
+// The order of a pixel's three bytes on the wire.
+enum class PixelByteOrder {
+    kTiReference,   // bits 8–15, 16–23, 0–7: TI's reference compressor (the default)
+    kBigEndian,     // bits 16–23, 8–15, 0–7
+    kLittleEndian,  // bits 0–7, 8–15, 16–23
+};
 // Shift of each wire byte of a pixel within its 24-bit value, in wire order.
-inline constexpr std::array<unsigned, 3> kWireByteShifts = {8, 16, 0};
+std::array<unsigned, 3> wireByteShifts(PixelByteOrder order);
+// The config spellings: ti_reference, big_endian, little_endian.
+std::string_view toString(PixelByteOrder order);
+Expected<PixelByteOrder> parsePixelByteOrder(std::string_view text);
 
 enum class Compression : std::uint8_t { kNone = 0, kRle = 1, kEnhancedRle = 2 };
 
@@ -55,6 +66,7 @@ struct PackedImage {
 Expected<PackedImage> packBitPlanes(std::span<const BitPattern> planes);
 
 // Header + enhanced-RLE data: exactly the bytes the BMP-load commands carry.
-Expected<std::vector<std::uint8_t>> encodeImage(const PackedImage& image);
+Expected<std::vector<std::uint8_t>> encodeImage(
+    const PackedImage& image, PixelByteOrder order = PixelByteOrder::kTiReference);
 
 }  // namespace cup::drivers::dlpc900

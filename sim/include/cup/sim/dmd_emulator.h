@@ -7,6 +7,9 @@
 // the reply bit — and answers a broken rule as the device does: the error flag in the reply
 // (when one was asked for) and TI's error code latched for 0x0100/0x0101.
 //
+// The protocol is the emulator's own transcription of TI's manual (protocol/dlpc900_manual.h),
+// not the driver's: the driver's tests against it check every byte the driver sends.
+//
 // Uploaded images are decoded with the emulator's own ERLE decoder; what the mirrors show
 // (displayedPattern) is that decoded image's bit plane as the LUT selects it, so the simulated
 // world images exactly what was uploaded. It emulates pattern-on-the-fly mode with 1-bit
@@ -26,9 +29,9 @@
 
 #include <cup/core/cube.h>
 #include <cup/core/expected.h>
-#include <cup/drivers/device.h>
-#include <cup/drivers/dmd_pattern.h>
-#include <cup/drivers/hid_transport.h>
+#include <cup/drivers/device.h>       // Clock and Deadline, the drivers' time types
+#include <cup/drivers/dmd_pattern.h>  // BitPattern, the value type of a mirror pattern
+#include <cup/sim/protocol/dlpc900_manual.h>
 
 namespace cup::sim {
 
@@ -51,10 +54,13 @@ struct DmdFaultState {
 };
 
 struct Dlpc900EmulatorConfig {
-    drivers::DmdGeometry geometry;  // DLP6500: 1920 × 1080
-    std::uint8_t dmdType = 1;       // 0x0206's DMD type: 1 = DLP6500
+    dlpc900::MirrorArray geometry;  // DLP6500: 1920 × 1080
+    std::uint8_t dmdType = dlpc900::kDmdTypeDlp6500;  // 0x0206's DMD type
     std::array<std::uint8_t, 3> firmwareVersion = {6, 0, 0};  // major, minor, patch
     std::string firmwareTag = "cupd DLPC900 emulator";
+    // How the three bytes of a pixel arrive (dlpc900_manual.h): the emulator must be configured
+    // as the driver is (devices.dmd.pixel_byte_order).
+    dlpc900::PixelByteOrder pixelByteOrder = dlpc900::kDefaultPixelByteOrder;
 };
 
 struct Dlpc900Snapshot {
@@ -83,14 +89,14 @@ public:
     std::optional<std::uint64_t> openConnection();  // none while unplugged
     bool connectionAlive(std::uint64_t connection) const;
     // False when the connection is dead (the report is lost).
-    bool hostWrite(std::uint64_t connection, const drivers::HidOutputReport& report);
+    bool hostWrite(std::uint64_t connection, const dlpc900::OutputReport& report);
     enum class ReadResult { kReport, kTimeout, kDisconnected };
-    ReadResult hostRead(std::uint64_t connection, drivers::HidInputReport& report,
+    ReadResult hostRead(std::uint64_t connection, dlpc900::InputReport& report,
                         drivers::Deadline deadline);
     // For a transport with its own event loop: when the next queued reply becomes due, and a
     // non-blocking take of one that is.
     std::optional<drivers::Clock::time_point> nextReplyDue(std::uint64_t connection) const;
-    bool takeDueReply(std::uint64_t connection, drivers::HidInputReport& report);
+    bool takeDueReply(std::uint64_t connection, dlpc900::InputReport& report);
 
     // --- What the mirrors show: the whole array, or nothing while the sequencer is stopped.
     std::optional<drivers::BitPattern> displayedPattern() const;

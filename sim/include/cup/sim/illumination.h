@@ -11,6 +11,7 @@ enum class IlluminationKind {
     kUniform,      // a flat lamp, constant in time: mask calibration (Focus mode)
     kPoint,        // a point-like lamp, constant in time: the sensor PSF (Focus mode)
     kDark,         // nothing: dark offset, fixed pattern and read noise only
+    kFlat,         // the flat lamp dialled to a level: photon transfer (Operate mode)
 };
 
 struct Illumination {
@@ -19,12 +20,18 @@ struct Illumination {
     // bilinearly between the four nearest pixels); < 0 → (W/2, H/2), a pixel centre.
     double pointColumn = -1;
     double pointRow = -1;
+    // The flat lamp's level: expected photoelectrons per scene pixel at the photocathode, over
+    // the exposure (Focus) or the sweep window (Operate), as uniform_photoelectrons is.
+    double flatPhotoelectrons = 0;
 
     static Illumination lightSpring() { return {}; }
     static Illumination uniform() { return {IlluminationKind::kUniform}; }
     static Illumination dark() { return {IlluminationKind::kDark}; }
     static Illumination point(double column = -1, double row = -1) {
         return {IlluminationKind::kPoint, column, row};
+    }
+    static Illumination flat(double photoelectrons) {
+        return {IlluminationKind::kFlat, -1, -1, photoelectrons};
     }
 };
 

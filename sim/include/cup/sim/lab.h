@@ -4,15 +4,19 @@
 // wired so that what the drivers do over the real protocols is what the light sees:
 // - the mask the world images is decoded from what was uploaded to the DMD emulator (the
 //   window at `maskOrigin`; a DMD that shows nothing leaves every mirror off: a dark scene),
-// - the world's commanded delay follows the stage simulator's carriage position through
-//   drivers/delay_line.h and the configured stage zero (the world adds its own true-zero
-//   offset, delay_zero_offset_fs),
+// - the world's commanded delay follows the stage simulator's carriage position through the
+//   lab's own optics (protocol/delay_optics.h: δt = 2Δx/c) and the configured stage zero (the
+//   world adds its own true-zero offset, delay_zero_offset_fs),
 // - the world's streak settings follow the streak-unit server's (time range → frame interval,
 //   MCP gain, Focus/Operate, shutter),
 // - each camera trigger renders World::acquire() with the state above at that moment; the
 //   world's sensor sits at the camera sensor's origin and the camera's ROI cuts from it.
 // Illumination (light spring, uniform lamp, point lamp, dark) has no instrument of its own:
 // the daemon (sim lab in-process) or a test sets it here.
+//
+// Every device speaks the simulator's own transcription of its protocol (protocol/*.h), and
+// where the mask sits is worked out here too (centred, rounding up-left, unless configured):
+// the drivers and the lab agree only where both are right.
 //
 // cupd-sim runs one of these with fixed addresses (config/lab-sim.json); cupd runs one
 // in-process with free ports when its config has a `sim` block; tests run their own.
@@ -27,10 +31,10 @@
 
 #include <cup/core/cube.h>
 #include <cup/core/expected.h>
-#include <cup/drivers/dmd_pattern.h>
-#include <cup/drivers/stage_register_encoding.h>
-#include <cup/drivers/stage_register_map.h>
+#include <cup/drivers/dmd_pattern.h>  // MaskOrigin and BitPattern, value types
 #include <cup/sim/illumination.h>
+#include <cup/sim/protocol/dlpc900_manual.h>
+#include <cup/sim/protocol/stage_manual.h>
 #include <cup/sim/world.h>
 #include <cup/sim/world_config.h>
 
@@ -44,17 +48,23 @@ struct SimLabConfig {
     std::string stageHost = "127.0.0.1";
     int stagePort = 0;
     double stageZeroPositionUm = 0.0;  // where the stage's configured zero (δt = 0) is
-    // The controller's registers as the driver is configured to read them (devices.stage), so
-    // that a lab config with another map runs against a simulator that speaks it.
-    drivers::StageRegisterMap stageMap;
-    drivers::StageWordOrder stageWordOrder = drivers::StageWordOrder::kHighWordFirst;
-    double stageNmPerCount = 1.0;
+    // The controller's registers, word order and count size where the lab config sets them
+    // (devices.stage.registers, word_order, nm_per_count), so that a lab config with another
+    // map runs against a simulator that speaks it. Unset: the simulated controller's own
+    // (stage_manual.h), which deviceConfig() then leaves to the driver's defaults — they must
+    // agree with it.
+    std::optional<stage::RegisterMap> stageMap;
+    std::optional<stage::WordOrder> stageWordOrder;
+    std::optional<double> stageNmPerCount;
     std::string streakHost = "127.0.0.1";
     std::uint16_t streakPort = 0;
     std::uint16_t streakDataPort = 0;
     std::string dmdHost = "127.0.0.5";
     std::uint16_t dmdPort = 0;
-    std::optional<drivers::MaskOrigin> maskOrigin;  // unset: centred, as the DMD driver does
+    std::optional<drivers::MaskOrigin> maskOrigin;  // unset: centred, rounding up-left
+    // How the DMD takes a pixel's bytes (devices.dmd.pixel_byte_order); unset: TI's order,
+    // which deviceConfig() leaves to the driver's default.
+    std::optional<dlpc900::PixelByteOrder> dmdPixelByteOrder;
 };
 
 // Strict JSON readers (an unknown key, a wrong type or a bad value is invalid_params naming

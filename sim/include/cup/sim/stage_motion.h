@@ -7,7 +7,7 @@
 #include <chrono>
 #include <cstdint>
 
-#include <cup/drivers/stage_register_map.h>
+#include <cup/sim/protocol/stage_manual.h>
 
 namespace cup::sim {
 
@@ -35,8 +35,8 @@ public:
     void advanceTo(StageClock::time_point now);
 
     // Commands; each answers as the controller's result register would.
-    drivers::StageCommandResult moveTo(double targetUm);
-    drivers::StageCommandResult home();
+    stage::CommandResult moveTo(double targetUm);
+    stage::CommandResult home();
     void stop();  // decelerates; the target becomes the point where it comes to rest
     void enable() { enabled_ = true; }
     void disable();  // the servo lets go where the carriage is

@@ -1,8 +1,10 @@
 #pragma once
 // The simulated delay stage: a libmodbus TCP server on a loopback address, speaking the register
-// map of cup/drivers/stage_register_map.h, so that the real `modbus` driver (or any Modbus
-// client, e.g. mbpoll) drives it over the wire. Several clients at once; writes are checked
-// before they are taken and bad ones answered with Modbus exceptions; fault knobs act on the wire.
+// map of its own manual (cup/sim/protocol/stage_manual.h, written from DEVICES.md apart from the
+// driver's), so that the real `modbus` driver (or any Modbus client, e.g. mbpoll) drives it
+// over the wire and a driver that disagrees with the map fails its tests. Several clients at
+// once; writes are checked before they are taken and bad ones answered with Modbus exceptions;
+// fault knobs act on the wire.
 // Thread-safe: the server runs on its own thread; every public call may come from any thread.
 // Destroying the simulator stops that thread and closes every connection.
 
@@ -12,8 +14,7 @@
 #include <string>
 
 #include <cup/core/expected.h>
-#include <cup/drivers/stage_register_encoding.h>
-#include <cup/drivers/stage_register_map.h>
+#include <cup/sim/protocol/stage_manual.h>
 #include <cup/sim/stage_faults.h>
 #include <cup/sim/stage_motion.h>
 
@@ -24,9 +25,9 @@ struct StageSimulatorConfig {
     int port = 0;                       // 0 = any free port; see StageSimulator::port()
     int maxClients = 8;
     std::uint16_t modelId = 0x5D01;
-    drivers::StageRegisterMap map;
-    drivers::StageWordOrder wordOrder = drivers::StageWordOrder::kHighWordFirst;
-    double nmPerCount = 1.0;
+    stage::RegisterMap map;
+    stage::WordOrder wordOrder = stage::kDefaultWordOrder;
+    double nmPerCount = stage::kNmPerCount;
     StageMotionConfig motion;
     std::uint64_t seed = 1;  // position noise
 };
