@@ -1,6 +1,7 @@
 # cupctl's commands live in a library so that the tests can hold its pieces (progress display,
 # summary formatting, base64) to their contract without going through a process.
 add_library(cup_cupctl STATIC
+    command_line.cpp
     session.cpp
     output.cpp
     base64.cpp

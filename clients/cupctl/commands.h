@@ -37,4 +37,10 @@ void addShotCommands(CLI::App& app, const std::shared_ptr<Target>& target, int* 
 void addInstrumentCommands(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCode);
 void addSweepCommands(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCode);
 
+// Parses the command line, which runs the command chosen (its callback sets `exitCode`), and
+// returns the exit status: a usage error is kExitBadInput; anything a command throws, of any
+// type (a reply shaped as no one expected, memory), is a message on stderr and kExitFailure,
+// never an abort.
+int runCommandLine(CLI::App& app, int argc, char** argv, const int& exitCode);
+
 }  // namespace cup::cupctl

@@ -1,4 +1,4 @@
-// The instrument commands: devices, stage move|get, source set|get, calibrate dark|psf|mask.
+// The instrument commands: devices, stage move|get, source set|get, calibrate dark|gain|psf|mask.
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -148,17 +148,25 @@ void addSource(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCo
 
 void addCalibrate(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCode) {
     CLI::App* calibrate = app.add_subcommand(
-        "calibrate", "Calibrations, in the lab's order: dark, then psf, then mask");
+        "calibrate", "Calibrations, in the lab's order: dark, then gain, psf and mask");
     calibrate->require_subcommand(1);
     auto frames = std::make_shared<std::optional<int>>();
     auto json = std::make_shared<bool>(false);
-    const std::pair<const char*, const char*> steps[] = {
-        {"dark", "dark frame with the beam blocked (calibrate.dark)"},
-        {"psf", "sensor PSF from a point source (calibrate.psf)"},
-        {"mask", "measured mask image under uniform light (calibrate.mask)"}};
-    for (const auto& [name, help] : steps) {
+    struct Step {
+        const char* name;
+        const char* help;
+        const char* frames;
+    };
+    const Step steps[] = {
+        {"dark", "dark frame with the beam blocked (calibrate.dark)", "frames to average (cupd's default 16)"},
+        {"gain", "sensor gain, MCP excess noise and read noise by photon transfer (calibrate.gain)",
+         "frames per lamp level (cupd's default 4)"},
+        {"psf", "sensor PSF from a point source (calibrate.psf)", "frames to average (cupd's default 16)"},
+        {"mask", "measured mask image under uniform light (calibrate.mask)",
+         "frames to average (cupd's default 16)"}};
+    for (const auto& [name, help, framesHelp] : steps) {
         CLI::App* step = calibrate->add_subcommand(name, help);
-        step->add_option("--frames", *frames, "frames to average (cupd's default 16)");
+        step->add_option("--frames", *frames, framesHelp);
         step->add_flag("--json", *json, "one line of JSON");
         const std::string stepName = name;
         step->callback([=] {

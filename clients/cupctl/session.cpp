@@ -141,8 +141,8 @@ Advice adviceFor(const Error& e) {
             std::string what = "another client holds the bench lock";
             if (!owner.empty()) what += " ('" + owner + "')";
             return {what,
-                    "wait until it calls lock.release; an admin (Unix socket) can run cupctl "
-                    "call lock.force_release"};
+                    "wait until it calls lock.release; an admin (the Unix socket, with "
+                    "access.unix_role admin) can run cupctl call lock.force_release"};
         }
     }
     return {"error " + std::to_string(static_cast<int>(e.code)) + ", unknown to this cupctl",
@@ -155,6 +155,11 @@ Advice transportAdvice(const Error& e) {
         return {"no answer from cupd in time",
                 "the daemon may still be working (`cupctl status`); wait longer with --timeout "
                 "SECONDS"};
+    }
+    if (kind == "protocol") {
+        return {"cupd sent something cupctl does not read (a line too long, or nested too deeply)",
+                "check that --connect or --unix points at cupd and not another service; if it "
+                "does, keep cupd's log and report it with the detail above"};
     }
     if (kind == "connect") {
         return {"cannot reach cupd",
@@ -209,7 +214,9 @@ Error localError(ErrorCode code, std::string message) {
 
 int exitStatusFor(const Error& e) {
     if (client::isTransportError(e)) {
-        return detailValue(e, "transport") == "timeout" ? kExitTimeout : kExitUnreachable;
+        const std::string kind = detailValue(e, "transport");
+        if (kind == "protocol") return kExitFailure;  // a reply it cannot use, as a malformed one
+        return kind == "timeout" ? kExitTimeout : kExitUnreachable;
     }
     switch (e.code) {
         case ErrorCode::kParseError:

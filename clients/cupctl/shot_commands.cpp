@@ -38,8 +38,19 @@ Status writeFile(const std::string& path, const std::string& bytes);
 // `shot --show`: the shot's pictures through shot.data, written as DIR/<id>.<item>.png; the
 // paths go to stdout (to stderr with --json, whose stdout is the summary alone). A picture
 // the shot does not have (no reconstruction: no montage, no angles) is a note, not a failure.
+// The file names come from cupd's shot_id, so that id is held to the daemon's own rule first:
+// a reply cannot make cupctl write outside --show-dir ("../x", "/etc/x") or anywhere odd.
 Status showPictures(Session& session, const Json& summary, const ShotOptions& o) {
-    const std::string shotId = scalar(summary.value("shot_id", Json()));
+    const Json id = summary.is_object() ? summary.value("shot_id", Json()) : Json();
+    if (!id.is_string() || !isValidShotId(id.get_ref<const std::string&>())) {
+        return localError(
+            ErrorCode::kInternal,
+            "cupd's result " +
+                (id.is_null() ? std::string("has no shot_id")
+                              : "names the shot " + id.dump() + ", which is not a valid shot id") +
+                " (1 to 128 letters, digits, '-' or '_'); --show writes no pictures for it");
+    }
+    const std::string shotId = id.get<std::string>();
     if (summary.value("file", Json()).is_null()) {
         return localError(ErrorCode::kInvalidState,
                           "shot " + shotId + " was not saved (save false): it has no pictures");

@@ -186,4 +186,17 @@ std::string formatShotTable(const json& summaries) {
     return out.str();
 }
 
+bool isValidShotId(std::string_view id) {
+    constexpr std::size_t kMaxIdLength = 128;
+    // ASCII only, whatever the locale: std::isalnum could take more.
+    const auto alnum = [](char c) {
+        return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
+    };
+    if (id.empty() || id.size() > kMaxIdLength || !alnum(id.front())) return false;
+    for (const char c : id) {
+        if (!alnum(c) && c != '-' && c != '_') return false;
+    }
+    return true;
+}
+
 }  // namespace cup::cupctl

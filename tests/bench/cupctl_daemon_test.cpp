@@ -79,7 +79,7 @@ Json cannedSummary() {
 FakeCupd::Reply shotWithProgress(const Json& summary) {
     FakeCupd::Reply r;
     r.result = summary;
-    const std::string id = summary["shot_id"];
+    const Json id = summary.is_object() ? summary.value("shot_id", Json()) : Json();
     std::int64_t seq = 1;
     for (const char* stage : {"move", "readout"}) {
         r.eventsBefore.push_back(
@@ -378,6 +378,24 @@ TEST(CupctlErrors, MalformedAnswersAreFailuresNotCrashes) {
     }
 }
 
+// A broken server: cupctl ends with exit 1 and a message, whatever the reply's depth.
+TEST(CupctlErrors, AReplyNestedTooDeeplyIsAFailureNotACrash) {
+    FakeCupd server;
+    server.on("system.status", [](const Json&) {
+        FakeCupd::Reply r;
+        r.rawAnswer = R"({"jsonrpc":"2.0","id":$ID,"result":)" + std::string(100000, '[') +
+                      std::string(100000, ']') + "}\n";
+        return r;
+    });
+    for (const char* args : {"status", "status --json", "call system.status --json"}) {
+        auto r = cupctl(server, args);
+        EXPECT_EQ(r.exitCode, 1) << args << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, "cupctl does not read")) << r.err;
+        EXPECT_TRUE(contains(r.err, "nested deeper than 64 levels")) << r.err;
+        EXPECT_TRUE(r.out.empty()) << args;
+    }
+}
+
 TEST(CupctlErrors, HelpListsTheExitStatuses) {
     auto r = runCommand(binDir() + "/cupctl --help");
     EXPECT_EQ(r.exitCode, 0);
@@ -464,6 +482,106 @@ TEST(CupctlSave, BadDataOrAMissingShotLeavesNoFile) {
     auto unwritable = cupctl(server, "save s1 raw " + noDir.string());
     EXPECT_EQ(unwritable.exitCode, 1);
     EXPECT_TRUE(contains(unwritable.err, "cannot write")) << unwritable.err;
+}
+
+// ---- shot --show: pictures named after the shot, and only after a valid id -------------------
+
+void servePictures(FakeCupd& server) {
+    server.on("shot.data", [](const Json& p) {
+        FakeCupd::Reply r;
+        const std::string item = p.value("item", "");
+        if (item == "angles") {
+            r.error = FakeCupd::error(-32004, "shot has no angle picture (not analysed)",
+                                      {{"what", "picture"}});
+        } else {
+            r.result = {{"encoding", "base64"}, {"data", base64("png of " + item)}};
+        }
+        return r;
+    });
+}
+
+std::size_t countRequests(const FakeCupd& server, const std::string& method) {
+    std::size_t n = 0;
+    for (const Json& r : server.requests()) n += r["method"] == method ? 1 : 0;
+    return n;
+}
+
+std::size_t filesUnder(const fs::path& root) {
+    std::size_t n = 0;
+    for (const auto& entry : fs::recursive_directory_iterator(root)) {
+        n += entry.is_regular_file() ? 1 : 0;
+    }
+    return n;
+}
+
+TEST(CupctlShow, WritesThePicturesNamedAfterTheShot) {
+    FakeCupd server;
+    serveShots(server);
+    servePictures(server);
+    const fs::path dir = scratch("show");
+    fs::create_directories(dir);
+    auto r = cupctl(server, "shot --show --show-dir " + dir.string());
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const fs::path montage = dir / "20260105-120301-0007.montage.png";
+    const fs::path streak = dir / "20260105-120301-0007.streak.png";
+    EXPECT_EQ(readFile(montage), "png of montage");
+    EXPECT_EQ(readFile(streak), "png of streak");
+    EXPECT_EQ(filesUnder(dir), 2u);
+    EXPECT_TRUE(contains(r.out, "montage: " + montage.string() + "\n")) << r.out;
+    EXPECT_TRUE(contains(r.err, "no angles picture")) << r.err;
+    fs::remove_all(dir);
+}
+
+// The names come from cupd: a reply must not make cupctl write outside --show-dir.
+TEST(CupctlShow, RefusesAShotIdThatIsNotAValidId) {
+    FakeCupd server;
+    serveShots(server);
+    servePictures(server);
+    const fs::path root = scratch("show-root");
+    const fs::path dir = root / "a" / "b";
+    fs::create_directories(dir);
+    const Json badIds[] = {"../../escaped", "../b/x", (root / "absolute").string(), "a/b", "",
+                           ".hidden", "-rf", std::string(129, 'a'), "x\n", "caf\xc3\xa9", "a b",
+                           "a\\b", 42, nullptr};
+    for (const Json& id : badIds) {
+        SCOPED_TRACE(id.dump());
+        Json summary = cannedSummary();
+        if (id.is_null()) {
+            summary.erase("shot_id");
+        } else {
+            summary["shot_id"] = id;
+        }
+        server.on("shot.acquire", [summary](const Json&) { return shotWithProgress(summary); });
+        const std::size_t before = countRequests(server, "shot.data");
+        auto r = cupctl(server, "shot --show --show-dir " + dir.string());
+        EXPECT_EQ(r.exitCode, 1) << r.err;
+        EXPECT_TRUE(contains(r.err, id.is_null() ? "has no shot_id" : "not a valid shot id"))
+            << r.err;
+        EXPECT_EQ(countRequests(server, "shot.data"), before);  // nothing fetched, nothing written
+        EXPECT_EQ(filesUnder(root), 0u);
+    }
+    // The longest valid id still works.
+    Json summary = cannedSummary();
+    summary["shot_id"] = "Z" + std::string(126, '-') + "_";
+    server.on("shot.acquire", [summary](const Json&) { return shotWithProgress(summary); });
+    auto r = cupctl(server, "shot --show --show-dir " + dir.string());
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(filesUnder(root), 2u);
+    fs::remove_all(root);
+}
+
+TEST(CupctlShow, AResultThatIsNoObjectIsAFailureNotACrash) {
+    FakeCupd server;
+    serveShots(server);
+    servePictures(server);
+    server.onResult("shot.acquire", Json::array({1, 2}));
+    const fs::path dir = scratch("show-odd");
+    fs::create_directories(dir);
+    auto r = cupctl(server, "shot --show --show-dir " + dir.string());
+    EXPECT_EQ(r.exitCode, 1) << r.err;
+    EXPECT_TRUE(contains(r.err, "cupctl shot: ")) << r.err;
+    EXPECT_EQ(filesUnder(dir), 0u);
+    fs::remove_all(dir);
 }
 
 // ---- shots, get, devices, stage, source, calibrate, call, events ----------------------------
@@ -572,6 +690,11 @@ TEST(CupctlCommands, Calibrate) {
     ASSERT_EQ(mask.exitCode, 0) << mask.err;
     EXPECT_EQ(server.lastParams("calibrate.mask"), Json::object());
     EXPECT_TRUE(contains(mask.out, "shift_px                  [0.25, -0.5]\n")) << mask.out;
+    server.onResult("calibrate.gain", {{"gain_adu_per_e", 0.5}, {"excess_noise_factor", 1.5}});
+    auto gain = cupctl(server, "calibrate gain --frames 3");
+    ASSERT_EQ(gain.exitCode, 0) << gain.err;
+    EXPECT_EQ(server.lastParams("calibrate.gain"), Json({{"frames", 3}}));
+    EXPECT_TRUE(contains(gain.out, "excess_noise_factor")) << gain.out;
     auto psf = cupctl(server, "calibrate psf");  // not served: as an older daemon would answer
     EXPECT_EQ(psf.exitCode, 2);
     EXPECT_TRUE(contains(psf.err, "cupd has no method 'calibrate.psf'")) << psf.err;

@@ -91,8 +91,9 @@ FakeCupd::Json FakeCupd::error(int code, const std::string& message, Json data) 
     return {{"code", code}, {"message", message}, {"data", std::move(data)}};
 }
 
-bool FakeCupd::send(int fd, const Json& message) {
-    const std::string line = message.dump() + "\n";
+bool FakeCupd::send(int fd, const Json& message) { return sendBytes(fd, message.dump() + "\n"); }
+
+bool FakeCupd::sendBytes(int fd, const std::string& line) {
     std::size_t sent = 0;
     while (sent < line.size()) {
         const ssize_t n = ::send(fd, line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
@@ -154,7 +155,14 @@ void FakeCupd::serveConnection(int fd) {
                                     {{"method", method}, {"name", "method_not_found"}});
             }
             for (const auto& e : reply.eventsBefore) send(fd, e);
-            if (reply.answer) {
+            for (const auto& bytes : reply.rawBefore) sendBytes(fd, bytes);
+            if (reply.answer && !reply.rawAnswer.empty()) {
+                std::string raw = reply.rawAnswer;
+                if (const auto at = raw.find("$ID"); at != std::string::npos) {
+                    raw.replace(at, 3, request.value("id", Json(nullptr)).dump());
+                }
+                sendBytes(fd, raw);
+            } else if (reply.answer) {
                 Json response = {{"jsonrpc", "2.0"}, {"id", request.value("id", Json(nullptr))}};
                 if (reply.error) {
                     response["error"] = *reply.error;

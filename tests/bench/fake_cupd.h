@@ -1,7 +1,8 @@
 #pragma once
 // A stand-in for cupd in cupctl's tests: newline-delimited JSON-RPC on 127.0.0.1 (a free port),
 // answering each method with a canned result or error (API.md's shapes), optionally sending
-// `event` notifications before or after the answer, and recording every request it got. It
+// `event` notifications before or after the answer, or bytes of its own (a broken server's
+// lines: too long, too deep, not UTF-8), and recording every request it got. It
 // serves one connection at a time on its own thread, and stops by itself when destroyed or
 // after a minute without traffic, so that a test that goes wrong cannot hang.
 
@@ -30,6 +31,12 @@ public:
         std::vector<Json> eventsAfter;   // … and after it
         bool answer = true;              // false: never answer (the client's timeout)
         bool closeAfter = false;         // close the connection after this request
+        // Bytes sent as they are (no newline added) after eventsBefore: lines a broken server
+        // might send, or one without an end.
+        std::vector<std::string> rawBefore;
+        // Sent as it is instead of the answer when not empty, its first "$ID" replaced by the
+        // request's id: a reply that the JSON library here could not even build.
+        std::string rawAnswer;
     };
     using Handler = std::function<Reply(const Json& params)>;
 
@@ -60,6 +67,7 @@ private:
     void serve();
     void serveConnection(int fd);
     bool send(int fd, const Json& message);
+    static bool sendBytes(int fd, const std::string& bytes);
 
     int listenFd_ = -1;
     std::uint16_t port_ = 0;

@@ -1,6 +1,8 @@
 """The Python client without cupd: names, error classes against core's code list, the .npy
-and PNG decoders against numpy and Pillow, and the connection's routing against a scripted
-server on loopback (replies out of order, events between replies, a lost connection)."""
+and PNG decoders against numpy and Pillow, the connection's routing against a scripted
+server on loopback (replies out of order, events between replies, a lost connection), and a
+broken server (methods named like the client's own attributes, bad event lines, PNG and .npy
+payloads that would inflate far beyond what they declare)."""
 
 import io
 import json
@@ -10,7 +12,9 @@ import socket
 import struct
 import sys
 import threading
+import tracemalloc
 import unittest
+import warnings
 import zlib
 
 import cupd_client
@@ -91,6 +95,21 @@ class Npy(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "needs 8"):
             arrays._decode_npy_plain(buffer.getvalue()[:-2])
 
+    def test_a_header_bigger_than_its_data_is_refused_before_allocating(self):
+        # 20 bytes that declare 4 GiB: numpy would reserve it all before finding the data short.
+        for shape in ((4 << 30,), (1 << 40,), (1 << 20, 1 << 20, 1 << 20)):
+            header = ("{'descr': '|u1', 'fortran_order': False, 'shape': %r, }" % (shape,)).encode().ljust(117) + b"\n"
+            data = b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header + b"0123456789"
+            for decode in (arrays.decode_npy, arrays._decode_npy_plain):
+                tracemalloc.start()
+                try:
+                    with self.assertRaisesRegex(ValueError, "holds 10 bytes"):
+                        decode(data)
+                    peak = tracemalloc.get_traced_memory()[1]
+                finally:
+                    tracemalloc.stop()
+                self.assertLess(peak, 1 << 20, (shape, decode))
+
 
 def _png(width, height, colour, depth, rows, filters):
     """A PNG written here with the given row filters (PNG spec §9), to reach every unfilter."""
@@ -158,6 +177,40 @@ class Png(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "CRC"):
             arrays.decode_png(bytes(data))
 
+    def test_data_that_inflates_beyond_the_header_is_refused(self):
+        def chunk(kind, body):
+            return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+        bomb = zlib.compress(bytes(64 << 20), 9)  # 64 MiB of zeros in 64 KiB
+        for width, height, colour, depth in [(2, 2, 0, 8), (256, 256, 6, 16)]:
+            data = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, depth, colour, 0, 0, 0))
+                    + chunk(b"IDAT", bomb) + chunk(b"IEND", b""))
+            tracemalloc.start()
+            try:
+                with self.assertRaisesRegex(ValueError, "inflates beyond"):
+                    arrays.decode_png(data)
+                peak = tracemalloc.get_traced_memory()[1]
+            finally:
+                tracemalloc.stop()
+            self.assertLess(peak, 8 << 20, (width, height))
+
+    def test_a_header_beyond_the_limit_is_refused_before_inflating(self):
+        def chunk(kind, body):
+            return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+        data = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 1 << 20, 1 << 20, 16, 6, 0, 0, 0))
+                + chunk(b"IDAT", zlib.compress(bytes(16 << 20))) + chunk(b"IEND", b""))
+        tracemalloc.start()
+        try:
+            with self.assertRaisesRegex(ValueError, "limit"):
+                arrays.decode_png(data)
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        self.assertLess(peak, 4 << 20)
+        small = _png(3, 2, 0, 8, [[1, 2, 3], [4, 5, 6]], [0])
+        with self.assertRaisesRegex(ValueError, "limit"):
+            arrays.decode_png(small, limit=5)  # 2 rows of 1 + 3 bytes
+        self.assertEqual(list(arrays.decode_png(small, limit=8).values), [1, 2, 3, 4, 5, 6])
+
 
 class OptionalPackages(unittest.TestCase):
     """Without h5py or matplotlib the helpers say what to install (None in sys.modules makes an
@@ -201,8 +254,9 @@ class ScriptedServer:
         {"name": "events.unsubscribe", "params": [{"name": "topics", "required": True}]},
     ]}
 
-    def __init__(self, handler):
+    def __init__(self, handler, discover=None):
         self.handler = handler
+        self.discover = self.DISCOVER if discover is None else discover
         self.listener = socket.create_server(("127.0.0.1", 0))
         self.port = self.listener.getsockname()[1]
         self.requests = []
@@ -217,7 +271,7 @@ class ScriptedServer:
                 request = json.loads(line)
                 self.requests.append(request)
                 if request["method"] == "rpc.discover":
-                    self.send(conn, {"jsonrpc": "2.0", "id": request["id"], "result": self.DISCOVER})
+                    self.send(conn, {"jsonrpc": "2.0", "id": request["id"], "result": self.discover})
                 elif self.handler(conn, request) == "close":
                     return
 
@@ -319,6 +373,121 @@ class Routing(unittest.TestCase):
         listener.close()
         with self.assertRaisesRegex(cupd_client.TransportError, "cannot connect"):
             cupd_client.Client("127.0.0.1", port, connect_timeout=2)
+
+
+class BrokenServer(unittest.TestCase):
+    """What a broken or hostile server sends must not take the client apart."""
+
+    def test_methods_named_like_the_clients_own_attributes_are_skipped(self):
+        def handler(conn, request):
+            ScriptedServer.send(conn, {"jsonrpc": "2.0", "id": request["id"], "result": {"called": request["method"]}})
+
+        own = ["close", "call", "_conn", "_sock", "timeout", "methods", "method_specs", "role", "events",
+               "__init__", "__class__", "_generate_methods", "Close"]
+        discover = {"methods": [{"name": "rpc.discover", "params": []}, {"name": "echo.now", "params": []}]
+                    + [{"name": name, "params": []} for name in own]
+                    + [5, {"name": 7}, {"params": []}, {"name": "bad.params", "params": "x"},
+                       {"name": "bad.param", "params": [{"nom": "x"}]}, {"name": "echo.now", "params": []},
+                       {"name": "", "params": []}, {"name": "odd.schema", "params": [{"name": "x", "schema": 3}]},
+                       {"name": "dash.param", "params": [{"name": "delay-fs"}]}]}
+        server = ScriptedServer(handler, discover)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            client = cupd_client.Client("127.0.0.1", server.port, timeout=10)
+        try:
+            said = "\n".join(str(w.message) for w in caught)
+            for name in ["close", "call", "_conn", "_sock", "timeout", "methods", "events", "__init__", "7", "bad.params"]:
+                self.assertIn(repr(name) if name != "7" else "7", said)
+            self.assertTrue(all(issubclass(w.category, RuntimeWarning) for w in caught))
+            # The client's own attributes are its own.
+            self.assertEqual(client.close.__func__, cupd_client.Client.close)
+            self.assertEqual(client.call.__func__, cupd_client.Client.call)
+            self.assertEqual(client.timeout, 10)
+            self.assertIsInstance(client.methods, dict)
+            self.assertIsNone(client.role)
+            self.assertEqual(set(client.methods), {"rpc_discover", "echo_now", "odd_schema", "dash_param"})
+            self.assertEqual(client.echo_now(), {"called": "echo.now"})
+            self.assertIn("odd.schema", client.odd_schema.__doc__)
+            # The skipped ones are still reachable by their API names.
+            self.assertEqual(client.call("close"), {"called": "close"})
+            self.assertIn("close", client.method_specs)
+        finally:
+            client.close()
+        self.assertTrue(client.closed)
+
+    def test_a_discover_document_that_is_no_object_gives_no_methods(self):
+        def handler(conn, request):
+            ScriptedServer.send(conn, {"jsonrpc": "2.0", "id": request["id"], "result": {}})
+
+        for document in ([1, 2], "x", {"methods": 5}):
+            server = ScriptedServer(handler, document)
+            with warnings.catch_warnings(record=True):
+                warnings.simplefilter("always")
+                with cupd_client.Client("127.0.0.1", server.port, timeout=10) as client:
+                    self.assertEqual(client.methods, {})
+                    self.assertEqual(client.call("echo.now"), {})
+
+    def test_one_bad_event_does_not_drop_the_connection(self):
+        def event(params):
+            return json.dumps({"jsonrpc": "2.0", "method": "event", "params": params}).encode() + b"\n"
+
+        def handler(conn, request):
+            if request["method"] == "events.subscribe":
+                ScriptedServer.send(conn, {"jsonrpc": "2.0", "id": request["id"], "result": {"topics": ["t"]}})
+                conn.sendall(b"not json at all\n"
+                             + b'{"jsonrpc":"2.0","method":"event","params":{"topic":"t\xff"}}\n'  # not UTF-8
+                             + b"[" * 100000 + b"]" * 100000 + b"\n"  # deeper than Python's parser goes
+                             + event(5) + event([1, 2]) + event(None) + b"[1, 2]\n" + b'"text"\n'
+                             + event({"topic": "t", "seq": "abc", "time": 1, "data": [1]})
+                             + event({"topic": "t", "seq": 2, "time": "now", "data": {"k": 1}}))
+            else:
+                ScriptedServer.send(conn, {"jsonrpc": "2.0", "id": request["id"], "result": request["params"]})
+
+        server = ScriptedServer(handler)
+        with self.assertLogs("cupd_client", level="WARNING") as logged:
+            with cupd_client.Client("127.0.0.1", server.port, timeout=10) as client:
+                stream = client.events(["t"])
+                first = stream.next(5)
+                self.assertIsNotNone(first)
+                self.assertEqual((first.topic, first.seq, first.data), ("t", -1, {"value": [1]}))
+                second = stream.next(5)
+                self.assertEqual((second.topic, second.seq, second.data), ("t", 2, {"k": 1}))
+                self.assertFalse(client.closed)
+                self.assertEqual(client.echo_now(value=3), {"value": 3})
+                self.assertEqual(client.skipped_messages, 8)
+        self.assertTrue(any("not JSON" in line for line in logged.output), logged.output)
+
+    def test_a_listener_that_fails_does_not_stop_the_others(self):
+        def handler(conn, request):
+            if request["method"] == "events.subscribe":
+                ScriptedServer.send(conn, {"jsonrpc": "2.0", "id": request["id"], "result": {}})
+                for seq in (1, 2):
+                    ScriptedServer.send(conn, {"jsonrpc": "2.0", "method": "event",
+                                               "params": {"topic": "t", "seq": seq, "time": "", "data": {}}})
+            else:
+                ScriptedServer.send(conn, {"jsonrpc": "2.0", "id": request["id"], "result": {}})
+
+        server = ScriptedServer(handler)
+        with cupd_client.Client("127.0.0.1", server.port, timeout=10) as client:
+            def broken(params):
+                if params is not None:
+                    raise RuntimeError("a listener's bug")
+            client._conn.add_listener(broken)
+            with self.assertLogs("cupd_client", level="WARNING"):
+                stream = client.events(["t"])
+                self.assertEqual([stream.next(5).seq, stream.next(5).seq], [1, 2])
+            self.assertFalse(client.closed)
+            self.assertEqual(client.echo_now(value=1), {})
+
+    def test_silence_after_garbage_says_what_came(self):
+        def handler(conn, request):
+            conn.sendall(b"garbage\n")  # and never the answer
+
+        server = ScriptedServer(handler)
+        with cupd_client.Client("127.0.0.1", server.port, timeout=10) as client:
+            with self.assertLogs("cupd_client", level="WARNING"):
+                with self.assertRaisesRegex(cupd_client.CallTimeout, "1 line.* could not read .*not JSON"):
+                    client.echo_now(value=1, _timeout=0.3)
 
 
 class SweepWaiting(unittest.TestCase):

@@ -11,6 +11,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <string_view>
 
 namespace cup::client {
 
@@ -36,6 +37,56 @@ Error transportError(ErrorCode code, std::string message, const char* what) {
 
 bool isEvent(const Json& j) {
     return j.is_object() && j.contains("method") && j["method"] == "event";
+}
+
+// Whether `text` opens more than `limit` arrays or objects inside each other (brackets within
+// strings do not count). One pass, no recursion; stops at the first level past the limit.
+bool nestsDeeperThan(std::string_view text, std::size_t limit) {
+    std::size_t depth = 0;
+    for (std::size_t k = 0; k < text.size(); ++k) {
+        switch (text[k]) {
+            case '"':
+                // Skip the string: to the next quote that no backslash escapes.
+                for (++k; k < text.size() && text[k] != '"'; ++k) {
+                    if (text[k] == '\\') ++k;
+                }
+                break;
+            case '[':
+            case '{':
+                if (++depth > limit) return true;
+                break;
+            case ']':
+            case '}':
+                if (depth > 0) --depth;
+                break;
+            default:
+                break;
+        }
+    }
+    return false;
+}
+
+// One line from cupd, parsed without ever building a value nested deeper than kMaxNesting.
+struct Message {
+    Json value;            // discarded when the line is not JSON
+    bool tooDeep = false;  // value holds only its outer levels
+};
+
+Message parseMessage(const std::string& line) {
+    if (!nestsDeeperThan(line, kMaxNesting)) return {Json::parse(line, nullptr, false), false};
+    // Only the outer levels, to tell a reply (and whose) from an event: nlohmann's parser keeps
+    // its own stack on the heap, and the callback drops each container past the limit as it
+    // opens, so that the value built stays shallow.
+    const Json::parser_callback_t shallow = [](int depth, Json::parse_event_t event, Json&) {
+        const bool opens =
+            event == Json::parse_event_t::object_start || event == Json::parse_event_t::array_start;
+        return !(opens && depth >= static_cast<int>(kMaxNesting));
+    };
+    return {Json::parse(line, shallow, false), true};
+}
+
+std::string tooDeepMessage() {
+    return "nested deeper than " + std::to_string(kMaxNesting) + " levels";
 }
 
 int remainingMs(Clock::time_point deadline) {
@@ -91,16 +142,20 @@ RpcClient::~RpcClient() { close(); }
 RpcClient::RpcClient(RpcClient&& other) noexcept
     : fd_(std::exchange(other.fd_, -1)),
       nextId_(other.nextId_),
-      buffer_(std::move(other.buffer_)),
-      events_(std::move(other.events_)) {}
+      framer_(std::move(other.framer_)),
+      events_(std::move(other.events_)),
+      unreadable_(other.unreadable_),
+      lastUnreadable_(std::move(other.lastUnreadable_)) {}
 
 RpcClient& RpcClient::operator=(RpcClient&& other) noexcept {
     if (this != &other) {
         close();
         fd_ = std::exchange(other.fd_, -1);
         nextId_ = other.nextId_;
-        buffer_ = std::move(other.buffer_);
+        framer_ = std::move(other.framer_);
         events_ = std::move(other.events_);
+        unreadable_ = other.unreadable_;
+        lastUnreadable_ = std::move(other.lastUnreadable_);
     }
     return *this;
 }
@@ -111,7 +166,8 @@ void RpcClient::close() {
 }
 
 Expected<RpcClient> RpcClient::connectTcp(const std::string& host, std::uint16_t port,
-                                          Milliseconds timeout, const std::string& bindAddress) {
+                                          Milliseconds timeout, const std::string& bindAddress,
+                                          std::size_t lineLimit) {
     const std::string where = host + ":" + std::to_string(port);
     const auto deadline = Clock::now() + timeout;
     addrinfo hints{};
@@ -125,7 +181,7 @@ Expected<RpcClient> RpcClient::connectTcp(const std::string& host, std::uint16_t
         freeaddrinfo(found);
         return connectError(where, std::strerror(errno));
     }
-    RpcClient client(fd);
+    RpcClient client(fd, lineLimit);
     if (!bindAddress.empty()) {
         sockaddr_in local{};
         local.sin_family = AF_INET;
@@ -141,14 +197,15 @@ Expected<RpcClient> RpcClient::connectTcp(const std::string& host, std::uint16_t
     return client;
 }
 
-Expected<RpcClient> RpcClient::connectUnix(const std::string& path, Milliseconds timeout) {
+Expected<RpcClient> RpcClient::connectUnix(const std::string& path, Milliseconds timeout,
+                                           std::size_t lineLimit) {
     sockaddr_un address{};
     address.sun_family = AF_UNIX;
     if (path.size() >= sizeof address.sun_path) return connectError(path, "path too long");
     std::memcpy(address.sun_path, path.c_str(), path.size() + 1);
     const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
     if (fd < 0) return connectError(path, std::strerror(errno));
-    RpcClient client(fd);
+    RpcClient client(fd, lineLimit);
     CUP_TRY(connectWithin(fd, reinterpret_cast<sockaddr*>(&address), sizeof address,
                           Clock::now() + timeout, path));
     return client;
@@ -172,10 +229,18 @@ Status RpcClient::sendRaw(const std::string& bytes) {
 
 Expected<std::string> RpcClient::readRawLine(Clock::time_point deadline) {
     for (;;) {
-        if (const auto nl = buffer_.find('\n'); nl != std::string::npos) {
-            std::string line = buffer_.substr(0, nl);
-            buffer_.erase(0, nl + 1);
-            return line;
+        // The framer remembers how far it has looked for '\n': a long line that arrives in
+        // many pieces is scanned once, not again from its start for every piece.
+        if (auto line = framer_.nextLine()) return std::move(*line);
+        if (framer_.overflowed()) {
+            close();
+            Error e = transportError(ErrorCode::kDeviceUnavailable,
+                                     "cupd sent a line longer than " +
+                                         std::to_string(framer_.limit()) +
+                                         " bytes, the client's limit; the connection is closed",
+                                     "protocol");
+            e.data["limit_bytes"] = static_cast<std::int64_t>(framer_.limit());
+            return e;
         }
         if (fd_ < 0) {
             return transportError(ErrorCode::kDeviceUnavailable, "not connected to cupd", "lost");
@@ -188,13 +253,19 @@ Expected<std::string> RpcClient::readRawLine(Clock::time_point deadline) {
         if (ready < 0 && errno == EINTR) continue;
         char chunk[65536];
         const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
+        if (n < 0 && errno == EINTR) continue;
         if (n <= 0) {
             close();
             return transportError(ErrorCode::kDeviceUnavailable, "cupd closed the connection",
                                   "lost");
         }
-        buffer_.append(chunk, static_cast<std::size_t>(n));
+        framer_.feed(std::string_view(chunk, static_cast<std::size_t>(n)));
     }
+}
+
+void RpcClient::skipUnreadable(std::string why) {
+    ++unreadable_;
+    lastUnreadable_ = std::move(why);
 }
 
 Expected<std::string> RpcClient::readLine(Milliseconds timeout) {
@@ -207,9 +278,13 @@ Expected<std::string> RpcClient::exchangeRaw(const std::string& line, Millisecon
     for (;;) {
         auto got = readRawLine(deadline);
         if (!got) return got;
-        Json j = Json::parse(*got, nullptr, false);
-        if (!j.is_discarded() && isEvent(j)) {
-            events_.push_back(std::move(j));
+        Message m = parseMessage(*got);
+        if (isEvent(m.value)) {
+            if (m.tooDeep) {
+                skipUnreadable("an event " + tooDeepMessage());
+            } else {
+                events_.push_back(std::move(m.value));
+            }
             continue;
         }
         return got;
@@ -229,6 +304,7 @@ Expected<Json> RpcClient::call(const std::string& method, Json params, Milliseco
     if (!params.is_null()) request["params"] = std::move(params);
     CUP_TRY(sendRaw(request.dump() + "\n"));
     const auto deadline = Clock::now() + timeout;
+    const std::size_t unreadableBefore = unreadable_;
     for (;;) {
         auto line = readRawLine(deadline);
         if (!line) {
@@ -236,22 +312,51 @@ Expected<Json> RpcClient::call(const std::string& method, Json params, Milliseco
             if (e.code == ErrorCode::kTimeout) {
                 e.message = method + ": no answer from cupd within " +
                             std::to_string(timeout.count()) + " ms";
+                if (const std::size_t skipped = unreadable_ - unreadableBefore; skipped > 0) {
+                    e.message += "; meanwhile it sent " + std::to_string(skipped) +
+                                 " line(s) the client could not read (the last: " +
+                                 lastUnreadable_ + ")";
+                    e.data["unreadable_lines"] = static_cast<std::int64_t>(skipped);
+                }
             }
             return e;
         }
-        Json j = Json::parse(*line, nullptr, false);
-        if (j.is_discarded() || !j.is_object()) continue;
+        Message m = parseMessage(*line);
+        Json& j = m.value;
+        if (j.is_discarded()) {
+            skipUnreadable("not JSON");
+            continue;
+        }
+        if (!j.is_object()) {
+            skipUnreadable("not a JSON object");
+            continue;
+        }
         if (isEvent(j)) {
-            if (onEvent) {
+            if (m.tooDeep) {
+                skipUnreadable("an event " + tooDeepMessage());
+            } else if (onEvent) {
                 onEvent(j);
             } else {
                 events_.push_back(std::move(j));
             }
             continue;
         }
-        if (!j.contains("id") || j["id"] != id) continue;  // a reply to an earlier timed-out call
+        if (!j.contains("id") || j["id"] != id) {  // a reply to an earlier timed-out call
+            if (m.tooDeep) skipUnreadable("a reply " + tooDeepMessage());
+            continue;
+        }
+        if (m.tooDeep) {
+            Error e = transportError(ErrorCode::kInternal,
+                                     method + ": cupd's reply is " + tooDeepMessage() +
+                                         "; the client does not read it",
+                                     "protocol");
+            e.data["max_nesting"] = static_cast<std::int64_t>(kMaxNesting);
+            return e;
+        }
         if (j.contains("error")) return errorFromJson(j["error"]);
-        return j.value("result", Json(nullptr));
+        // Moved out, not copied: a shot.data result is megabytes.
+        if (const auto result = j.find("result"); result != j.end()) return std::move(*result);
+        return Json(nullptr);
     }
 }
 
@@ -260,9 +365,15 @@ Expected<Json> RpcClient::nextEvent(Milliseconds timeout) {
     while (events_.empty()) {
         auto line = readRawLine(deadline);
         if (!line) return fail(std::move(line).error());
-        Json j = Json::parse(*line, nullptr, false);
-        if (!j.is_discarded() && isEvent(j)) {
-            events_.push_back(std::move(j));
+        Message m = parseMessage(*line);
+        if (m.value.is_discarded()) {
+            skipUnreadable("not JSON");
+        } else if (isEvent(m.value)) {
+            if (m.tooDeep) {
+                skipUnreadable("an event " + tooDeepMessage());
+            } else {
+                events_.push_back(std::move(m.value));
+            }
         }
     }
     Json e = std::move(events_.front());

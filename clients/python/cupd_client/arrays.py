@@ -4,6 +4,11 @@ grey+alpha, RGB, RGBA; 8 or 16 bit; not interlaced).
 With numpy installed the arrays come back as ``numpy.ndarray``; without it as ``Array``, a
 small row-major container on the standard library's ``array`` module, so that a script on a
 bare Python can still read the numbers.
+
+The payload comes from the server, so neither decoder takes its header's word for how much
+memory to use: a PNG inflates to at most the size its IHDR declares (and at most ``limit``,
+DECODED_LIMIT by default), and a ``.npy`` must hold the data its header declares before
+anything is allocated for it.
 """
 
 import array
@@ -19,6 +24,11 @@ try:  # optional: faster and what most scripts want
     import numpy as _np
 except ImportError:  # pragma: no cover - depends on the machine
     _np = None
+
+# The most bytes a PNG may inflate to: the largest reply the connection takes
+# (transport.DEFAULT_REPLY_LIMIT), far beyond a shot's pictures (a few MB), and so the most
+# memory that a small PNG of zeros from a hostile server can make the client fill.
+DECODED_LIMIT = 256 * 1024 * 1024
 
 # .npy dtype descr → (array typecode, bytes per element, numpy-style name).
 _NPY_TYPES = {
@@ -64,34 +74,53 @@ def decode_npy(data: bytes) -> Any:
     """``.npy`` bytes → numpy array (numpy installed) or Array."""
     if _np is not None:
         import io
+        _npy_header(data)  # numpy would allocate what the header says before reading the data
         return _np.load(io.BytesIO(data), allow_pickle=False)
     return _decode_npy_plain(data)
 
 
-def _decode_npy_plain(data: bytes) -> Array:
+def _npy_header(data: bytes) -> Tuple[str, str, Tuple[int, ...], bytes]:
+    """(byte order, dtype kind, shape, body) of ``.npy`` bytes, once the body is known to hold
+    what the header declares."""
     if data[:6] != b"\x93NUMPY":
         raise ValueError("not .npy data: the magic string \\x93NUMPY is missing")
+    if len(data) < 10:
+        raise ValueError(".npy data ends inside its header")
     major = data[6]
     if major == 1:
         (header_len,), start = struct.unpack("<H", data[8:10]), 10
-    elif major in (2, 3):
+    elif major in (2, 3) and len(data) >= 12:
         (header_len,), start = struct.unpack("<I", data[8:12]), 12
     else:
         raise ValueError(f"unsupported .npy format version {major}")
-    header = ast.literal_eval(data[start:start + header_len].decode("latin1"))
-    descr, shape = header["descr"], tuple(header["shape"])
+    try:
+        header = ast.literal_eval(data[start:start + min(header_len, 65536)].decode("latin1"))
+        descr, shape = header["descr"], tuple(header["shape"])
+    except (ValueError, SyntaxError, TypeError, KeyError, MemoryError, RecursionError) as e:
+        raise ValueError(f"unreadable .npy header: {e}") from e
+    if not isinstance(descr, str) or not descr or not all(type(d) is int and d >= 0 for d in shape):
+        raise ValueError(f"unreadable .npy header: descr {descr!r}, shape {shape!r}")
     if header.get("fortran_order"):
         raise ValueError(".npy in Fortran order is not supported")
     order, kind = descr[0], descr[1:]
     if kind not in _NPY_TYPES or order not in "<>|=":
         raise ValueError(f"unsupported .npy dtype {descr!r}")
-    code, size, name = _NPY_TYPES[kind]
+    _, size, name = _NPY_TYPES[kind]
     count = 1
     for d in shape:
         count *= d
     body = data[start + header_len:]
     if len(body) < count * size:
         raise ValueError(f".npy data holds {len(body)} bytes, shape {shape} of {name} needs {count * size}")
+    return order, kind, shape, body
+
+
+def _decode_npy_plain(data: bytes) -> Array:
+    order, kind, shape, body = _npy_header(data)
+    code, size, name = _NPY_TYPES[kind]
+    count = 1
+    for d in shape:
+        count *= d
     values = array.array(code)
     if values.itemsize != size:
         raise ValueError(f"this platform's array typecode {code!r} is not {size} bytes")
@@ -125,8 +154,10 @@ class PngImage:
 _PNG_CHANNELS = {0: 1, 2: 3, 4: 2, 6: 4}
 
 
-def decode_png(data: bytes) -> PngImage:
-    """PNG bytes → PngImage (standard library only)."""
+def decode_png(data: bytes, limit: int = DECODED_LIMIT) -> PngImage:
+    """PNG bytes → PngImage (standard library only). The image data inflates to exactly what
+    the IHDR declares; more, or a declared size over ``limit`` bytes, is a ValueError before
+    the excess is inflated."""
     if data[:8] != b"\x89PNG\r\n\x1a\n":
         raise ValueError("not PNG data: the PNG signature is missing")
     pos, idat, ihdr = 8, [], None
@@ -151,8 +182,23 @@ def decode_png(data: bytes) -> PngImage:
     channels = _PNG_CHANNELS[colour]
     bpp = channels * depth // 8
     stride = width * bpp
-    raw = zlib.decompress(b"".join(idat))
-    if len(raw) != height * (stride + 1):
+    expected = height * (stride + 1)  # each row: its filter byte, then the samples
+    if width == 0 or height == 0:
+        raise ValueError(f"PNG of {width}x{height} pixels: a PNG has at least one")
+    if expected > limit:
+        raise ValueError(f"PNG of {width}x{height}, {channels} channel(s) of {depth} bit, declares "
+                         f"{expected} bytes of image data: beyond the client's limit of {limit}")
+    inflater = zlib.decompressobj()
+    try:
+        raw = inflater.decompress(b"".join(idat), expected)  # never more than expected
+        # One byte more, if there is one, tells a bomb from the end of the stream.
+        excess = len(raw) == expected and bool(inflater.decompress(inflater.unconsumed_tail, 1))
+    except zlib.error as e:
+        raise ValueError(f"PNG image data does not inflate: {e}") from e
+    if excess:
+        raise ValueError(f"PNG image data inflates beyond the {expected} bytes its header declares "
+                         f"({width}x{height}, {channels} channel(s) of {depth} bit)")
+    if len(raw) != expected:
         raise ValueError(f"PNG data holds {len(raw)} bytes, {height} rows of {stride + 1} expected")
     out = bytearray(height * stride)
     previous = bytearray(stride)

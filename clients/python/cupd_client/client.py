@@ -16,6 +16,7 @@ import inspect
 import os
 import threading
 import time
+import warnings
 from typing import Any, Callable, Dict, Iterable, List, Optional
 
 from . import arrays
@@ -81,6 +82,13 @@ class Client:
     def closed(self) -> bool:
         return self._conn.closed
 
+    @property
+    def skipped_messages(self) -> int:
+        """Lines and events from cupd skipped so far because they could not be used (not JSON,
+        an event whose params are no object, a listener that raised); each is logged on the
+        ``cupd_client`` logger. None of them ends the connection."""
+        return self._conn.skipped
+
     def __enter__(self) -> "Client":
         return self
 
@@ -90,17 +98,38 @@ class Client:
     def __dir__(self) -> Iterable[str]:
         return sorted(set(super().__dir__()) | set(self.methods))
 
-    def _generate_methods(self, document: Dict[str, Any]) -> None:
-        taken = set(dir(type(self)))
-        for spec in document.get("methods", []):
+    def _generate_methods(self, document: Any) -> None:
+        """One method per entry of ``rpc.discover``. An entry whose Python name is one of this
+        client's own (``close``, ``call``, ``timeout``, ``_conn``: anything of the class or the
+        instance, or private), is taken already, or is malformed, becomes no method: a warning
+        says so, and ``call()`` still reaches it by its API name."""
+        specs = document.get("methods") if isinstance(document, dict) else None
+        if not isinstance(specs, list):
+            warnings.warn(f"cupd's rpc.discover holds no method list ({type(specs).__name__}); "
+                          "the client has no generated methods: use client.call()", RuntimeWarning, stacklevel=3)
+            return
+        own = set(dir(type(self))) | set(vars(self))
+        for spec in specs:
+            problem = _spec_problem(spec)
+            if problem:
+                warnings.warn(f"cupd's rpc.discover lists {_short(spec)}: {problem}; it gets no method",
+                              RuntimeWarning, stacklevel=3)
+                continue
             api = spec["name"]
+            self.method_specs.setdefault(api, spec)
             py = python_name(api)
-            if py in taken or py in self.methods:
-                # Never shadow this class's own helpers; call() still reaches the method.
-                raise RuntimeError(f"cupd method {api!r} maps to Python name {py!r}, which is taken; "
-                                   "use client.call() or update cupd_client")
+            if py in own or py.startswith("_") or not py.isidentifier():
+                why = "one of the client's own attributes" if py in own or py.startswith("_") else "no Python name"
+                warnings.warn(f"cupd method {api!r} maps to Python name {py!r}, {why}: it gets no method "
+                              f"of its own; client.call({api!r}, ...) reaches it", RuntimeWarning, stacklevel=3)
+                continue
+            if py in self.methods:
+                if self.methods[py] != api:
+                    warnings.warn(f"cupd methods {self.methods[py]!r} and {api!r} both map to Python name "
+                                  f"{py!r}: it stays {self.methods[py]!r}'s; client.call({api!r}, ...) reaches "
+                                  "the other", RuntimeWarning, stacklevel=3)
+                continue
             self.methods[py] = api
-            self.method_specs[api] = spec
             setattr(self, py, self._make_method(api, py, spec))
 
     def _make_method(self, api: str, py: str, spec: Dict[str, Any]) -> Callable[..., Any]:
@@ -121,11 +150,14 @@ class Client:
         method.__name__ = py
         method.__qualname__ = f"Client.{py}"
         method.__doc__ = _docstring(api, spec)
-        signature = [inspect.Parameter(param_python_name(p["name"]), inspect.Parameter.KEYWORD_ONLY,
-                                       default=inspect.Parameter.empty if p.get("required") else None)
-                     for p in spec.get("params", [])]
-        signature.append(inspect.Parameter("_timeout", inspect.Parameter.KEYWORD_ONLY, default=None))
-        method.__signature__ = inspect.Signature(signature)  # type: ignore[attr-defined]
+        try:
+            signature = [inspect.Parameter(param_python_name(p["name"]), inspect.Parameter.KEYWORD_ONLY,
+                                           default=inspect.Parameter.empty if p.get("required") else None)
+                         for p in spec.get("params", [])]
+            signature.append(inspect.Parameter("_timeout", inspect.Parameter.KEYWORD_ONLY, default=None))
+            method.__signature__ = inspect.Signature(signature)  # type: ignore[attr-defined]
+        except (ValueError, TypeError):
+            pass  # a param name that is no Python identifier (or twice): no signature, the call goes as given
         return method
 
     # --- access ------------------------------------------------------------------------------
@@ -322,11 +354,31 @@ def read_token(path: str) -> str:
     return token
 
 
+def _spec_problem(spec: Any) -> Optional[str]:
+    """What makes an rpc.discover entry unusable for a generated method, or None."""
+    if not isinstance(spec, dict):
+        return "not an object"
+    if not isinstance(spec.get("name"), str) or not spec["name"]:
+        return "no name"
+    params = spec.get("params", [])
+    if not isinstance(params, list):
+        return "params that are not a list"
+    if not all(isinstance(p, dict) and isinstance(p.get("name"), str) for p in params):
+        return "a param without a name"
+    return None
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def _docstring(api: str, spec: Dict[str, Any]) -> str:
     lines = [f"{api}: {spec.get('summary') or spec.get('description') or ''}".rstrip()]
     for p in spec.get("params", []):
-        schema = p.get("schema") or {}
-        kind = schema.get("type") or ("one of " + ", ".join(map(str, schema["enum"])) if "enum" in schema else "")
+        schema = p.get("schema") if isinstance(p.get("schema"), dict) else {}
+        enum = schema.get("enum")
+        kind = schema.get("type") or ("one of " + ", ".join(map(str, enum)) if isinstance(enum, list) else "")
         need = "required" if p.get("required") else "optional"
         lines.append(f"  {param_python_name(p['name'])} ({kind}, {need}): {p.get('description', '')}".rstrip())
     return "\n".join(lines)

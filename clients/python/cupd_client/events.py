@@ -23,8 +23,11 @@ class Event:
 
     @classmethod
     def from_params(cls, params: Dict[str, Any]) -> "Event":
+        """An event's params as cupd sends them; a field of the wrong type reads as missing
+        (seq -1), a non-object ``data`` as ``{"value": data}``."""
         data = params.get("data")
-        return cls(topic=str(params.get("topic", "")), seq=int(params.get("seq", -1)),
+        seq = params.get("seq")
+        return cls(topic=str(params.get("topic", "")), seq=seq if type(seq) is int else -1,
                    time=str(params.get("time", "")), data=data if isinstance(data, dict) else {"value": data})
 
 
@@ -52,6 +55,8 @@ class EventStream:
         with self._cond:
             if params is None:
                 self._ended = True
+            elif not isinstance(params, dict):
+                return  # the connection skips these; a stream fed by hand does too
             else:
                 event = Event.from_params(params)
                 if not self.wants(event.topic):

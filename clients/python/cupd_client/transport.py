@@ -5,10 +5,16 @@ from several threads at once, so one reader thread owns the receiving side: it r
 reply to the call waiting for its ``id`` and hands each event to the listeners (event streams)
 of this connection. Sending is serialised by a lock; calls are pipelined (many may be in
 flight). Thread-safe.
+
+A broken line from cupd (not JSON, not UTF-8, nested past what the parser takes, an event
+whose params are no object) is skipped, logged on the ``cupd_client`` logger and counted
+(``skipped``); so is a listener that raises. Neither ends the connection: the next reply or
+event is delivered. Only a line over ``reply_limit`` does, since it cannot be skipped safely.
 """
 
 import itertools
 import json
+import logging
 import socket
 import threading
 from typing import Any, Callable, Dict, List, Optional
@@ -18,6 +24,10 @@ from .errors import CallTimeout, ConnectionLost, TransportError, error_from_resp
 # Replies can be large (shot.data of a whole cube is ~11 MB of base64): far above the daemon's
 # own request limit, yet bounded, so that a broken peer cannot fill this process's memory.
 DEFAULT_REPLY_LIMIT = 256 * 1024 * 1024
+# How many skipped lines are logged one by one; after that only every 1000th (all are counted).
+_LOGGED_SKIPS = 10
+
+_log = logging.getLogger("cupd_client")
 
 
 class _Pending:
@@ -40,6 +50,8 @@ class Connection:
         self._ids = itertools.count(1)
         self._listeners: List[Callable[[Optional[Dict[str, Any]]], None]] = []
         self._lost: Optional[TransportError] = None
+        self.skipped = 0  # lines and events from cupd that could not be used (see above)
+        self.last_skipped: Optional[str] = None  # why the last one was
         self._reader = threading.Thread(target=self._read_loop, name=f"cupd-reader {peer}", daemon=True)
         self._reader.start()
 
@@ -78,6 +90,7 @@ class Connection:
                 raise ConnectionLost(f"{method}: {self._lost}")
             call_id = next(self._ids)
             self._pending[call_id] = pending
+            skipped_before = self.skipped
         message = {"jsonrpc": "2.0", "id": call_id, "method": method}
         if params is not None:
             message["params"] = params
@@ -91,8 +104,11 @@ class Connection:
             with self._state_lock:
                 self._pending.pop(call_id, None)
             if not pending.done.is_set():
+                skipped = self.skipped - skipped_before
+                meanwhile = (f"; meanwhile it sent {skipped} line(s) the client could not read "
+                             f"(the last: {self.last_skipped})") if skipped else ""
                 raise CallTimeout(f"{method}: no answer from cupd ({self.peer}) within {timeout:g} s; "
-                                  "the call may still be running there")
+                                  f"the call may still be running there{meanwhile}")
         reply = pending.reply
         if reply is None:  # the connection ended while waiting
             raise ConnectionLost(f"{method}: {self._lost}")
@@ -151,6 +167,7 @@ class Connection:
 
     def _read_loop(self) -> None:
         buffer = bytearray()
+        scanned = 0  # bytes of buffer known to hold no newline: each byte is looked at once
         why = "cupd closed the connection"
         try:
             while True:
@@ -160,7 +177,7 @@ class Connection:
                 start = 0
                 buffer += chunk
                 while True:
-                    end = buffer.find(b"\n", start)
+                    end = buffer.find(b"\n", max(start, scanned))
                     if end < 0:
                         break
                     line = bytes(buffer[start:end])
@@ -168,6 +185,7 @@ class Connection:
                     if line.strip():
                         self._dispatch(line)
                 del buffer[:start]
+                scanned = len(buffer)
                 if len(buffer) > self._reply_limit:
                     why = f"a reply from {self.peer} exceeded {self._reply_limit} bytes"
                     break
@@ -177,23 +195,44 @@ class Connection:
             why = f"reading from {self.peer} failed: {e!r}"
         self._end(ConnectionLost(why))
 
+    def _skip(self, why: str) -> None:
+        with self._state_lock:
+            self.skipped += 1
+            self.last_skipped = why
+            count = self.skipped
+        if count <= _LOGGED_SKIPS or count % 1000 == 0:
+            more = f" ({count} so far)" if count > 1 else ""
+            _log.warning("skipped a line from %s: %s%s", self.peer, why, more)
+
     def _dispatch(self, line: bytes) -> None:
         try:
             message = json.loads(line)
-        except ValueError as e:
-            raise TransportError(f"unreadable line from {self.peer}: {e}") from e
-        for item in message if isinstance(message, list) else [message]:
+        except (ValueError, RecursionError) as e:  # UnicodeDecodeError is a ValueError
+            self._skip(f"not JSON ({type(e).__name__}: {str(e)[:200]})")
+            return
+        items = message if isinstance(message, list) else [message]
+        if not any(isinstance(item, dict) for item in items):
+            self._skip(f"not a JSON-RPC message (a JSON {type(message).__name__})")
+            return
+        for item in items:
             if not isinstance(item, dict):
                 continue
             if item.get("method") == "event" and "id" not in item:
                 params = item.get("params")
+                if not isinstance(params, dict):
+                    self._skip(f"an event whose params are not an object ({type(params).__name__})")
+                    continue
                 with self._state_lock:
                     listeners = list(self._listeners)
                 for listener in listeners:
-                    listener(params)
+                    try:
+                        listener(params)
+                    except Exception as e:  # one listener's failure is not the connection's
+                        self._skip(f"an event listener failed: {e!r}")
                 continue
-            with self._state_lock:
-                pending = self._pending.pop(item.get("id"), None) if isinstance(item.get("id"), int) else None
+            reply_id = item.get("id")
+            with self._state_lock:  # an int, not a bool: true is not call 1
+                pending = self._pending.pop(reply_id, None) if type(reply_id) is int else None
             if pending is not None:
                 pending.reply = item
                 pending.done.set()
