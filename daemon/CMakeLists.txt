@@ -11,7 +11,9 @@ add_library(cup_daemon STATIC
     src/event_bus.cpp
     src/server.cpp
     src/system_methods.cpp
+    src/jobs/coalesced_reads.cpp
     src/jobs/job_runner.cpp
+    src/jobs/read_pool.cpp
     src/lab/device_json.cpp
     src/lab/lab.cpp
     src/lab/source_state.cpp
@@ -20,6 +22,8 @@ add_library(cup_daemon STATIC
     src/methods/shot_methods.cpp
     src/methods/sim_methods.cpp
     src/methods/sweep_methods.cpp
+    src/net/accept_backoff.cpp
+    src/net/unix_listener.cpp
     src/shot/acquisition.cpp
     src/shot/calibration_store.cpp
     src/shot/shot_pipeline.cpp

@@ -7,6 +7,7 @@ target_sources(cup_daemon PRIVATE
     ${CMAKE_CURRENT_LIST_DIR}/src/storage/atomic_file.cpp
     ${CMAKE_CURRENT_LIST_DIR}/src/storage/base64.cpp
     ${CMAKE_CURRENT_LIST_DIR}/src/storage/chunk_codec.cpp
+    ${CMAKE_CURRENT_LIST_DIR}/src/storage/data_dir_lock.cpp
     ${CMAKE_CURRENT_LIST_DIR}/src/storage/encoded_array.cpp
     ${CMAKE_CURRENT_LIST_DIR}/src/storage/hdf5_guard.cpp
     ${CMAKE_CURRENT_LIST_DIR}/src/storage/montage.cpp

@@ -47,8 +47,8 @@ Expected<SolveReport> AdmmSolver::solve(const MeasurementOperator& op, const Ima
     const float lambda = static_cast<float>(params_.lambda);
 
     for (int k = 0; k < params_.iterations; ++k) {
-        if (control.stop.stop_requested()) {
-            report.status = SolveStatus::kCancelled;
+        if (auto interrupted = control.interruption()) {
+            report.status = *interrupted;
             break;
         }
         float* zp = z.data();

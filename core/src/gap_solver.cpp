@@ -28,8 +28,8 @@ Expected<SolveReport> GapSolver::solve(const MeasurementOperator& op, const Imag
     const std::size_t m = ax.size();
     const float lambda = static_cast<float>(params_.lambda);
     for (int k = 0; k < params_.iterations; ++k) {
-        if (control.stop.stop_requested()) {
-            report.status = SolveStatus::kCancelled;
+        if (auto interrupted = control.interruption()) {
+            report.status = *interrupted;
             break;
         }
         {

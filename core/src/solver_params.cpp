@@ -117,6 +117,7 @@ const char* toString(SolveStatus status) {
         case SolveStatus::kCompleted: return "completed";
         case SolveStatus::kCancelled: return "cancelled";
         case SolveStatus::kDiverged: return "diverged";
+        case SolveStatus::kTimedOut: return "timed out";
     }
     return "unknown";
 }

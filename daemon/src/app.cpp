@@ -5,9 +5,21 @@
 #include "shot/acquisition.h"
 #include "pictures/picture_service.h"
 #include "shot/shot_pipeline.h"
+#include "storage/data_dir_lock.h"
 #include "sweep/sweep_manager.h"
+#include "jobs/coalesced_reads.h"
+#include "jobs/read_pool.h"
+#include "util/guarded.h"
 
 namespace cup::daemon {
+
+namespace {
+
+// Two readers: one may wait on a slow disk or a hung instrument while the other answers.
+constexpr std::size_t kReaderThreads = 2;
+constexpr std::size_t kReaderQueue = 256;
+
+}  // namespace
 
 App::App(DaemonConfig config) : config_(std::move(config)) {
     registerSystemMethods();
@@ -35,6 +47,12 @@ Status App::start() {
         token_ = std::move(*token);
     }
 
+    // Before anything reads the data dir: a second daemon would move the first one's
+    // half-written files aside as a crash's leftovers, and interleave shot ids with it.
+    auto dataDirLock = storage::DataDirLock::acquire(config_.dataDir);
+    if (!dataDirLock) return fail(std::move(dataDirLock).error());
+    dataDirLock_ = std::make_unique<storage::DataDirLock>(std::move(*dataDirLock));
+
     auto store = ShotStore::open(config_.dataDir);
     if (!store) return fail(std::move(store).error());
     store_ = std::move(*store);
@@ -53,7 +71,7 @@ Status App::start() {
     pipeline_ = std::make_unique<ShotPipeline>(*lab_, *acquisition_, calibrations_, store_.get(),
                                                bus_, config_);
     pipeline_->setPictures(pictures_.get());
-    jobs_ = std::make_unique<JobRunner>(config_.queueJobs, config_.maxQueue);
+    jobs_ = std::make_unique<JobRunner>(config_.queueJobs, config_.maxQueue, config_.jobHistoryBytes);
     sweeps_ = std::make_unique<sweep::SweepManager>(
         sweep::SweepSettings{std::filesystem::path(config_.dataDir) / "sweeps", config_.dataDir,
                              config_.maxSweepPoints, config_.maxIterations,
@@ -78,6 +96,7 @@ Status App::start() {
                                         [this](JobContext& job) -> Expected<Json> {
                                             Json all;
                                             CUP_ASSIGN(all["dark"], acquisition_->calibrateDark(16, job.stop));
+                                            CUP_ASSIGN(all["gain"], acquisition_->calibrateGain(kDefaultGainLevels, 2, job.stop));
                                             CUP_ASSIGN(all["psf"], acquisition_->calibratePsf(16, job.stop));
                                             CUP_ASSIGN(all["mask"], acquisition_->calibrateMask(16, job.stop));
                                             return all;
@@ -95,6 +114,8 @@ Status App::start() {
                                         /*othersWait=*/true});
         if (!submitted) spdlog::warn("start-up calibration not run: {}", submitted.error().message);
     }
+    readers_ = std::make_unique<ReadPool>(kReaderThreads, kReaderQueue);
+    instrumentReads_ = std::make_unique<CoalescedReads>();
     ServerOptions options;
     options.tcpHost = config_.listenHost;
     options.tcpPort = config_.listenPort;
@@ -102,7 +123,12 @@ Status App::start() {
     options.lineLimit = config_.lineLimitBytes;
     options.eventQueue = config_.eventQueue;
     options.socketSendBuffer = config_.socketSendBuffer;
+    options.maxBatch = config_.maxBatch;
     options.trusted = std::move(*trusted);
+    options.unixRole = proto::roleFromString(config_.unixRole).value_or(proto::Role::kOperator);
+    options.maxConnections = config_.maxConnections;
+    options.lineTimeout = config_.lineTimeout;
+    options.idleTimeout = config_.idleTimeout;
     server_ = std::make_unique<Server>(std::move(options), methods_, lock_, bus_);
     CUP_TRY(server_->start());
     spdlog::info("cupd {} listening on {}:{}{} ({} shots in {})", kVersion, config_.listenHost,
@@ -118,9 +144,11 @@ void App::heartbeat() {
     std::unique_lock lock(heartbeatMutex_);
     while (!heartbeatCv_.wait_for(lock, config_.heartbeatInterval, [this] { return heartbeatStop_; })) {
         lock.unlock();
-        const double uptime = std::chrono::duration<double>(std::chrono::steady_clock::now() - startedAt_).count();
-        Json snapshot = statusSnapshot();
-        bus_.publish("heartbeat", {{"uptime_s", uptime}, {"state", snapshot["state"]}});
+        guarded("heartbeat", [this] {
+            const double uptime = std::chrono::duration<double>(std::chrono::steady_clock::now() - startedAt_).count();
+            Json snapshot = statusSnapshot();
+            bus_.publish("heartbeat", {{"uptime_s", uptime}, {"state", snapshot["state"]}});
+        });
         lock.lock();
     }
 }
@@ -150,8 +178,12 @@ void App::stop() {
     // it is left interrupted, to be resumed after the restart.
     if (sweeps_) sweeps_->shutdown();
     if (jobs_) jobs_->shutdown();
-    if (server_) server_->stop();
-    server_.reset();
+    {
+        std::unique_lock serverLock(serverMutex_);
+        if (server_) server_->stop();
+        server_.reset();
+    }
+    if (readers_) readers_->shutdown();  // before what they read (the lab, the stores) goes
     jobs_.reset();
     sweeps_.reset();
     pipeline_.reset();
@@ -159,6 +191,35 @@ void App::stop() {
     acquisition_.reset();
     lab_.reset();
     store_.reset();
+    dataDirLock_.reset();
+}
+
+Expected<Json> App::readLater(CallContext& ctx, std::function<Expected<Json>()> work) {
+    Reply reply = ctx.defer();
+    auto queued = readers_->submit([reply, work = std::move(work)] {
+        Expected<Json> result = Error::internal("the read did not run");
+        try {
+            result = work();
+        } catch (const std::exception& e) {
+            result = Error::internal(std::string("the read failed unexpectedly: ") + e.what());
+        }
+        reply(std::move(result));
+    });
+    if (!queued) {
+        ctx.deferred = false;  // answered now, with the refusal
+        return fail(std::move(queued).error());
+    }
+    return Json(nullptr);
+}
+
+Expected<Json> App::readInstrument(CallContext& ctx, std::string key, std::function<Expected<Json>()> work) {
+    instrumentReads_->read(key, std::move(work), ctx.defer(), *readers_);
+    return Json(nullptr);
+}
+
+void App::wakeSubscriber(const std::shared_ptr<Session>& session) {
+    std::shared_lock serverLock(serverMutex_);
+    if (server_) server_->flushEvents(session);  // posts to the io thread: no waiting here
 }
 
 std::uint16_t App::tcpPort() const { return server_ ? server_->tcpPort() : 0; }

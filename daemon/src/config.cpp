@@ -38,6 +38,24 @@ Status expectType(const Json& v, const std::string& field, Json::value_t type,
     return ok();
 }
 
+// A whole number in [lo, hi] at limits.<key>, when present; the error names the key and range.
+template <typename T>
+Status readLimit(const Json& limits, const char* key, std::uint64_t lo, std::uint64_t hi, T& out) {
+    if (!limits.contains(key)) return ok();
+    const Json& v = limits[key];
+    const std::string field = std::string("limits.") + key;
+    const std::string range = "a whole number from " + std::to_string(lo) + " to " + std::to_string(hi);
+    if (!v.is_number_integer() || (v.is_number_integer() && !v.is_number_unsigned() && v.get<std::int64_t>() < 0)) {
+        return Error::invalidParams(field, range, v.dump(), "config " + field + " must be " + range);
+    }
+    const auto n = v.get<std::uint64_t>();
+    if (n < lo || n > hi) {
+        return Error::invalidParams(field, range, v.dump(), "config " + field + " must be " + range);
+    }
+    out = static_cast<T>(n);
+    return ok();
+}
+
 }  // namespace
 
 Status parseListen(const std::string& text, const std::string& field, std::string& host,
@@ -96,7 +114,7 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
     if (doc.contains("access")) {
         const Json& a = doc["access"];
         CUP_TRY(expectType(a, "access", Json::value_t::object, "an object"));
-        CUP_TRY(onlyKnownKeys(a, "access", {"trusted", "token_file"}));
+        CUP_TRY(onlyKnownKeys(a, "access", {"trusted", "token_file", "unix_role"}));
         if (a.contains("trusted")) {
             CUP_TRY(expectType(a["trusted"], "access.trusted", Json::value_t::array,
                                "a list of CIDR networks"));
@@ -112,6 +130,14 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
             CUP_TRY(expectType(a["token_file"], "access.token_file", Json::value_t::string,
                                "a path"));
             c.tokenFile = a["token_file"].get<std::string>();
+        }
+        if (a.contains("unix_role")) {
+            if (!a["unix_role"].is_string() ||
+                (a["unix_role"] != "operator" && a["unix_role"] != "admin")) {
+                return Error::invalidParams("access.unix_role", "\"operator\" or \"admin\"",
+                                            a["unix_role"].dump());
+            }
+            c.unixRole = a["unix_role"].get<std::string>();
         }
     }
     if (doc.contains("jobs")) {
@@ -132,48 +158,34 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
         const Json& l = doc["limits"];
         CUP_TRY(expectType(l, "limits", Json::value_t::object, "an object"));
         CUP_TRY(onlyKnownKeys(l, "limits", {"line_bytes", "event_queue", "max_iterations", "heartbeat_ms",
+                                             "max_connections", "line_timeout_ms", "idle_timeout_ms",
                                              "socket_send_buffer_bytes", "max_sweep_points",
-                                             "disk_reserve_bytes"}));
-        if (l.contains("disk_reserve_bytes")) {
-            CUP_TRY(expectType(l["disk_reserve_bytes"], "limits.disk_reserve_bytes",
-                               Json::value_t::number_unsigned, "a whole number of bytes ≥ 0"));
-            c.diskReserveBytes = l["disk_reserve_bytes"].get<std::uint64_t>();
-        }
-        if (l.contains("max_sweep_points")) {
-            CUP_TRY(expectType(l["max_sweep_points"], "limits.max_sweep_points",
-                               Json::value_t::number_unsigned, "a whole number ≥ 1"));
-            c.maxSweepPoints = std::max<std::size_t>(1, l["max_sweep_points"].get<std::size_t>());
-        }
-        if (l.contains("socket_send_buffer_bytes")) {
-            CUP_TRY(expectType(l["socket_send_buffer_bytes"], "limits.socket_send_buffer_bytes",
-                               Json::value_t::number_unsigned, "a whole number of bytes (0: the kernel's)"));
-            c.socketSendBuffer = l["socket_send_buffer_bytes"].get<std::size_t>();
-        }
-        if (l.contains("heartbeat_ms")) {
-            CUP_TRY(expectType(l["heartbeat_ms"], "limits.heartbeat_ms",
-                               Json::value_t::number_unsigned, "a whole number of ms ≥ 100"));
-            c.heartbeatInterval = std::chrono::milliseconds(
-                std::max<std::int64_t>(100, l["heartbeat_ms"].get<std::int64_t>()));
-        }
-        if (l.contains("line_bytes")) {
-            CUP_TRY(expectType(l["line_bytes"], "limits.line_bytes",
-                               Json::value_t::number_unsigned, "a whole number of bytes"));
-            c.lineLimitBytes = l["line_bytes"].get<std::size_t>();
-            if (c.lineLimitBytes < 1024) {
-                return Error::invalidParams("limits.line_bytes", "at least 1024",
-                                            static_cast<std::int64_t>(c.lineLimitBytes));
-            }
-        }
-        if (l.contains("event_queue")) {
-            CUP_TRY(expectType(l["event_queue"], "limits.event_queue",
-                               Json::value_t::number_unsigned, "a whole number ≥ 1"));
-            c.eventQueue = std::max<std::size_t>(1, l["event_queue"].get<std::size_t>());
-        }
-        if (l.contains("max_iterations")) {
-            CUP_TRY(expectType(l["max_iterations"], "limits.max_iterations",
-                               Json::value_t::number_unsigned, "a whole number ≥ 1"));
-            c.maxIterations = l["max_iterations"].get<int>();
-        }
+                                             "disk_reserve_bytes", "max_batch", "max_subscriptions",
+                                             "job_history_bytes"}));
+        // Every limit has a range: a typo of 0 or of three extra digits must not turn a limit
+        // off or make it meaningless.
+        // Up to an exabyte: a reserve larger than any disk is how a test (or a read-only lab) says
+        // "no sweeps here".
+        CUP_TRY(readLimit(l, "disk_reserve_bytes", 0, 1ull << 60, c.diskReserveBytes));
+        CUP_TRY(readLimit(l, "max_sweep_points", 1, 1000000, c.maxSweepPoints));
+        CUP_TRY(readLimit(l, "socket_send_buffer_bytes", 0, 1ull << 30, c.socketSendBuffer));
+        std::uint64_t heartbeatMs = static_cast<std::uint64_t>(c.heartbeatInterval.count());
+        CUP_TRY(readLimit(l, "heartbeat_ms", 100, 3600000, heartbeatMs));
+        c.heartbeatInterval = std::chrono::milliseconds(heartbeatMs);
+        CUP_TRY(readLimit(l, "line_bytes", 1024, 1ull << 30, c.lineLimitBytes));
+        CUP_TRY(readLimit(l, "event_queue", 1, 1000000, c.eventQueue));
+        CUP_TRY(readLimit(l, "max_iterations", 1, 100000, c.maxIterations));
+        CUP_TRY(readLimit(l, "max_connections", 1, 100000, c.maxConnections));
+        std::uint64_t lineTimeoutMs = static_cast<std::uint64_t>(c.lineTimeout.count());
+        CUP_TRY(readLimit(l, "line_timeout_ms", 10, 3600000, lineTimeoutMs));
+        c.lineTimeout = std::chrono::milliseconds(lineTimeoutMs);
+        // 0: observers are never idle-closed (e.g. a console that only watches events).
+        std::uint64_t idleTimeoutMs = static_cast<std::uint64_t>(c.idleTimeout.count());
+        CUP_TRY(readLimit(l, "idle_timeout_ms", 0, 86400000, idleTimeoutMs));
+        c.idleTimeout = std::chrono::milliseconds(idleTimeoutMs);
+        CUP_TRY(readLimit(l, "max_batch", 1, 100000, c.maxBatch));
+        CUP_TRY(readLimit(l, "max_subscriptions", 1, 4096, c.maxSubscriptions));
+        CUP_TRY(readLimit(l, "job_history_bytes", 1024, 1ull << 32, c.jobHistoryBytes));
     }
     if (doc.contains("sim")) {
         CUP_TRY(expectType(doc["sim"], "sim", Json::value_t::object, "an object"));

@@ -47,20 +47,45 @@ bool AdvisoryLock::blocks(std::uint64_t session) const {
 
 namespace {
 
-// Collects a batch's responses, some of which may arrive later from other threads.
+// Collects a batch's responses, some of which may arrive later from other threads. Each is
+// kept as text, so that what the batch will send is counted as it grows.
 struct BatchReply {
     std::mutex mutex;
-    Json responses = Json::array();
+    std::string texts;  // the responses so far, comma-separated
+    std::size_t count = 0;
     std::size_t remaining = 0;
+    std::size_t byteLimit = 0;
+    bool overflowed = false;
     std::shared_ptr<Session> session;
 
     void add(std::optional<Json> response) {
         std::string line;
         {
             std::lock_guard lock(mutex);
-            if (response) responses.push_back(std::move(*response));
-            if (--remaining != 0 || responses.empty()) return;
-            line = responses.dump();
+            if (response && !overflowed) {
+                std::string text = proto::toText(*response);
+                if (texts.size() + text.size() + 2 > byteLimit) {
+                    overflowed = true;  // the rest still run, their answers are dropped
+                    texts.clear();
+                    texts.shrink_to_fit();
+                } else {
+                    if (count++ != 0) texts.push_back(',');
+                    texts += text;
+                }
+            }
+            if (--remaining != 0) return;
+            if (overflowed) {
+                Error e = Error::limitExceeded(
+                    "batch reply bytes", static_cast<double>(byteLimit), static_cast<double>(byteLimit) + 1,
+                    "the batch's replies together exceed " + std::to_string(byteLimit) +
+                        " bytes; every call ran, but their answers are not sent: ask for large "
+                        "items in separate requests");
+                line = proto::toText(proto::makeError(nullptr, e));
+            } else if (count == 0) {
+                return;  // notifications only
+            } else {
+                line = "[" + texts + "]";
+            }
         }
         session->send(std::move(line));
     }
@@ -79,22 +104,33 @@ Error methodNotFound(const std::string& name) {
 void Dispatcher::handleLine(const std::string& line, const std::shared_ptr<Session>& session) {
     proto::ParsedMessage message = proto::parseMessage(line);
     if (message.errorResponse) {
-        session->send(message.errorResponse->dump());
+        session->send(proto::toText(*message.errorResponse));
         return;
     }
     if (!message.isBatch) {
         auto& call = message.calls.front();
         if (call.errorResponse) {
-            session->send(call.errorResponse->dump());
+            session->send(proto::toText(*call.errorResponse));
             return;
         }
         runCall(*call.request, session, [session](std::optional<Json> response) {
-            if (response) session->send(response->dump());
+            if (response) session->send(proto::toText(*response));
         });
+        return;
+    }
+    if (message.calls.size() > limits_.maxBatch) {
+        Error e{ErrorCode::kInvalidRequest,
+                "a batch of " + std::to_string(message.calls.size()) + " requests exceeds limits.max_batch (" +
+                    std::to_string(limits_.maxBatch) + "); none of them ran: send it in smaller batches",
+                {}};
+        e.data["limit"] = static_cast<std::int64_t>(limits_.maxBatch);
+        e.data["count"] = static_cast<std::int64_t>(message.calls.size());
+        session->send(proto::toText(proto::makeError(nullptr, e)));
         return;
     }
     auto batch = std::make_shared<BatchReply>();
     batch->remaining = message.calls.size();
+    batch->byteLimit = limits_.maxBatchReplyBytes;
     batch->session = session;
     for (auto& call : message.calls) {
         if (call.errorResponse) {

@@ -1,5 +1,7 @@
 // cupd: parse the command line, load the config, run the daemon until SIGINT/SIGTERM or
 // system.shutdown.
+#include <malloc.h>
+
 #include <csignal>
 #include <cstdio>
 #include <thread>
@@ -16,9 +18,22 @@ int badInput(const cup::Error& e) {
     return 2;
 }
 
+// A value that is wrong (config, path, address) is bad input; anything else that stops the start
+// (another cupd holds the data dir, a disk error) is a failure.
+int startFailed(const cup::Error& e) {
+    if (e.code == cup::ErrorCode::kInvalidParams) return badInput(e);
+    std::fprintf(stderr, "cupd: %s\n", e.describe().c_str());
+    return 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+    // A shot allocates and frees cube-sized buffers (8 MiB for 32 x 256 x 256 floats) on the job
+    // thread and the readers. glibc raises its mmap threshold after the first such free and then
+    // keeps every later one in its heap, which never shrinks: scripts/soak saw RSS climb by a
+    // cube per few shots (67 -> 327 MiB in 3 minutes). A fixed threshold gives them back.
+    mallopt(M_MMAP_THRESHOLD, 1 << 20);
     CLI::App cli{"cupd: acquisition, control and reconstruction daemon for the CUP lab"};
     std::string configPath, listen, unixPath, dataDir, logLevel;
     cli.add_option("--config", configPath, "config file (default: the embedded simulated lab)");
@@ -52,7 +67,7 @@ int main(int argc, char** argv) {
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
     cup::daemon::App app(std::move(*config));
-    if (auto started = app.start(); !started) return badInput(started.error());
+    if (auto started = app.start(); !started) return startFailed(started.error());
     std::printf("cupd listening on %s:%u — try: build/bin/cupctl --connect %s:%u call system.info\n",
                 app.config().listenHost.c_str(), app.tcpPort(), app.config().listenHost.c_str(),
                 app.tcpPort());

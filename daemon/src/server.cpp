@@ -5,11 +5,16 @@
 #include <filesystem>
 #include <mutex>
 #include <set>
+#include <vector>
 
 #include <asio.hpp>
 #include <spdlog/spdlog.h>
 
 #include <cup/proto/framing.h>
+#include <cup/proto/jsonrpc.h>
+
+#include "net/accept_backoff.h"
+#include "net/unix_listener.h"
 
 namespace cup::daemon {
 
@@ -29,7 +34,9 @@ public:
           bus_(bus),
           lock_(lock),
           framer_(options.lineLimit),
-          onClosed_(std::move(onClosed)) {}
+          onClosed_(std::move(onClosed)),
+          lineTimer_(socket_.get_executor()),
+          idleTimer_(socket_.get_executor()) {}
 
     void start() {
         std::weak_ptr<Connection> weak = weak_from_this();
@@ -41,6 +48,7 @@ public:
                 if (auto self = weak.lock()) self->queue(std::move(line));
             });
         };
+        watchIdle();
         readMore();
     }
 
@@ -50,9 +58,12 @@ public:
         asio::error_code ignored;
         socket_.shutdown(asio::socket_base::shutdown_both, ignored);
         socket_.close(ignored);
+        lineTimer_.cancel();
+        idleTimer_.cancel();
         if (session_->subscription) bus_.unsubscribe(session_->subscription);
         lock_.sessionClosed(session_->id);
-        session_->send = [](std::string) {};
+        // session_->send stays as it is: a job thread may be calling it right now (a deferred
+        // reply), and what it posts finds the connection gone (weak) or closed (queue()).
         onClosed_(this);
     }
 
@@ -65,7 +76,7 @@ public:
         for (auto& event : session_->subscription->drain()) {
             Json params = {{"topic", event.topic}, {"seq", event.seq}, {"time", event.time},
                            {"data", std::move(event.data)}};
-            queue(proto::makeNotification("event", std::move(params)).dump());
+            queue(proto::toText(proto::makeNotification("event", std::move(params))));
         }
     }
 
@@ -90,7 +101,7 @@ private:
     }
 
     void onRead(const asio::error_code& ec, std::size_t n) {
-        if (closed_) return;
+        if (closed_ || closeAfterWrite_) return;  // closing: what comes now is not read
         if (ec) {
             close();
             return;
@@ -99,16 +110,108 @@ private:
             rejectOversize();
             return;
         }
+        bool lineEnded = false;
         while (auto line = framer_.nextLine()) {
+            lineEnded = true;
             if (line->find_first_not_of(" \t") == std::string::npos) continue;
-            dispatcher_.handleLine(*line, session_);
+            watchIdle();
+            handleGuarded(*line);
             if (closed_) return;
         }
         if (framer_.overflowed()) {
             rejectOversize();
             return;
         }
+        watchPartialLine(lineEnded);
         readMore();
+    }
+
+    // A line begun must end within limits.line_timeout_ms, whoever sends it. The clock starts
+    // with the line's first byte, so a client trickling a byte at a time gains nothing.
+    void watchPartialLine(bool lineEnded) {
+        if (framer_.buffered() == 0) {
+            lineTimerArmed_ = false;
+            lineTimer_.cancel();
+            return;
+        }
+        if (lineTimerArmed_ && !lineEnded) return;  // the same line goes on
+        lineTimerArmed_ = true;
+        lineTimer_.expires_after(options_.lineTimeout);
+        lineTimer_.async_wait([weak = weak_from_this()](const asio::error_code& ec) {
+            auto self = weak.lock();
+            // A wait that completed just before being re-armed or cancelled is stale.
+            if (ec || !self || !self->lineTimerArmed_ ||
+                std::chrono::steady_clock::now() < self->lineTimer_.expiry()) {
+                return;
+            }
+            self->closeForTimeout("request line not finished", "limits.line_timeout_ms",
+                                  self->options_.lineTimeout);
+        });
+    }
+
+    // An observer (a peer that is not trusted and has not logged in) that sends no request for
+    // limits.idle_timeout_ms gives its slot back; operators and admins are never idle-closed.
+    void watchIdle() {
+        if (options_.idleTimeout.count() == 0 || session_->role.load() != proto::Role::kObserver) {
+            idleTimer_.cancel();
+            return;
+        }
+        idleTimer_.expires_after(options_.idleTimeout);
+        idleTimer_.async_wait([weak = weak_from_this()](const asio::error_code& ec) {
+            auto self = weak.lock();
+            if (ec || !self || self->session_->role.load() != proto::Role::kObserver ||
+                std::chrono::steady_clock::now() < self->idleTimer_.expiry()) {
+                return;
+            }
+            self->closeForTimeout("no request from this observer (auth.login to stay longer)",
+                                  "limits.idle_timeout_ms", self->options_.idleTimeout);
+        });
+    }
+
+    void closeForTimeout(const std::string& what, const char* key,
+                         std::chrono::milliseconds limit) {
+        if (closed_ || closeAfterWrite_) return;
+        spdlog::info("{}: {} within {} ms ({}); closing the connection", session_->peer, what,
+                     limit.count(), key);
+        // A client whose last answer is still being written may not be reading at all: telling
+        // it why could wait forever.
+        if (writing_) {
+            close();
+            return;
+        }
+        Error e{ErrorCode::kTimeout,
+                what + " within " + std::to_string(limit.count()) + " ms (" + key +
+                    "); the connection is closed",
+                {}};
+        e.data["limit"] = std::string(key);
+        e.data["limit_ms"] = static_cast<std::int64_t>(limit.count());
+        queue(proto::toText(proto::makeError(nullptr, e)));
+        closeAfterWrite_ = true;
+        if (!writing_) close();
+    }
+
+    // The dispatcher answers through Expected, but a bug below it (a throwing accessor, an
+    // allocation) must cost this request only: it gets −32603 and the connection reads on.
+    void handleGuarded(const std::string& line) {
+        try {
+            dispatcher_.handleLine(line, session_);
+        } catch (const std::exception& e) {
+            answerInternalError(e.what());
+        } catch (...) {
+            answerInternalError("a non-standard exception");
+        }
+    }
+
+    void answerInternalError(const std::string& what) {
+        spdlog::error("{}: a request failed inside the daemon: {}", session_->peer, what);
+        try {
+            queue(proto::toText(proto::makeError(
+                nullptr, Error::internal("the request failed inside the daemon (" + what +
+                                         "); the daemon is still running; report this with "
+                                         "its log"))));
+        } catch (...) {
+            close();  // not even an answer could be built: this connection alone ends
+        }
     }
 
     void rejectOversize() {
@@ -119,7 +222,7 @@ private:
                     " bytes; the connection is closed",
                 {}};
         e.data["limit_bytes"] = static_cast<std::int64_t>(options_.lineLimit);
-        queue(proto::makeError(nullptr, e).dump());
+        queue(proto::toText(proto::makeError(nullptr, e)));
         closeAfterWrite_ = true;
         if (!writing_) close();
     }
@@ -177,13 +280,19 @@ private:
     bool writing_ = false;
     bool closed_ = false;
     bool closeAfterWrite_ = false;
+    asio::steady_timer lineTimer_;
+    asio::steady_timer idleTimer_;
+    bool lineTimerArmed_ = false;
 };
 
 }  // namespace
 
 struct Server::Impl {
     Impl(ServerOptions o, const DaemonMethods& methods, AdvisoryLock& l, EventBus& b)
-        : options(std::move(o)), dispatcher(methods, l), lock(l), bus(b) {}
+        : options(std::move(o)),
+          dispatcher(methods, l, {options.maxBatch, options.outgoingLimit}),
+          lock(l),
+          bus(b) {}
 
     ServerOptions options;
     Dispatcher dispatcher;
@@ -192,6 +301,10 @@ struct Server::Impl {
     asio::io_context io;
     std::optional<asio::ip::tcp::acceptor> tcp;
     std::optional<asio::local::stream_protocol::acceptor> unixAcceptor;
+    net::AcceptBackoff tcpBackoff{io, "TCP listener"};
+    net::AcceptBackoff unixBackoff{io, "Unix socket listener"};
+    std::optional<net::UnixSocketFile> unixFile;
+    bool refusing = false;  // at limits.max_connections (io thread only)
     std::thread thread;
     std::atomic<std::uint64_t> nextSessionId{1};
     std::map<Connection*, std::shared_ptr<Connection>> connections;  // io thread only
@@ -212,6 +325,9 @@ struct Server::Impl {
             [this](Connection* c) {
                 connections.erase(c);
                 connectionCount = connections.size();
+                refusing = refusing && connections.size() >= options.maxConnections;
+                tcpBackoff.wake();  // a descriptor is free again
+                unixBackoff.wake();
                 if (stopping && connections.empty()) io.stop();
             });
         connections[connection.get()] = connection;
@@ -221,17 +337,59 @@ struct Server::Impl {
         connection->start();
     }
 
+    // After a failed accept: a client that gave up is skipped at once; anything else (out of
+    // descriptors above all) pauses this listener instead of spinning on it.
+    void acceptFailed(const asio::error_code& ec, net::AcceptBackoff& backoff,
+                      std::function<void()> again) {
+        if (ec == asio::error::operation_aborted) return;
+        if (ec == asio::error::connection_aborted) {
+            again();
+            return;
+        }
+        backoff.pause(ec, std::move(again));
+    }
+
+    // Past limits.max_connections a client is told why in one line, then closed.
+    template <typename StreamSocket>
+    bool refuseOverLimit(StreamSocket& socket, const std::string& peer) {
+        if (connections.size() < options.maxConnections) return false;
+        const auto limit = static_cast<double>(options.maxConnections);
+        if (!refusing) {
+            spdlog::warn("{} connections open (limits.max_connections); refusing {} and any "
+                         "more until one closes",
+                         connections.size(), peer);
+            refusing = true;
+        }
+        const Error e = Error::limitExceeded(
+            "limits.max_connections", limit, limit + 1,
+            "cupd already serves " + std::to_string(options.maxConnections) +
+                " connections (limits.max_connections); try again later");
+        const std::string line = proto::toText(proto::makeError(nullptr, e)) + "\n";
+        asio::error_code ignored;
+        // A fresh socket's send buffer takes one line at once; never wait on this client.
+        socket.non_blocking(true, ignored);
+        asio::write(socket, asio::buffer(line), ignored);
+        socket.shutdown(asio::socket_base::shutdown_both, ignored);
+        socket.close(ignored);
+        return true;
+    }
+
     void acceptTcp() {
         tcp->async_accept([this](const asio::error_code& ec, asio::ip::tcp::socket socket) {
             if (ec) {
-                if (ec != asio::error::operation_aborted) acceptTcp();
+                acceptFailed(ec, tcpBackoff, [this] { acceptTcp(); });
                 return;
             }
+            tcpBackoff.accepted();
             asio::error_code endpointError;
             const auto remote = socket.remote_endpoint(endpointError);
             const std::string address = endpointError ? "?" : remote.address().to_string();
             const std::string peer = address + ":" + std::to_string(endpointError ? 0 : remote.port());
             const bool trusted = !endpointError && options.trusted.contains(remote.address());
+            if (refuseOverLimit(socket, peer)) {
+                acceptTcp();
+                return;
+            }
             if (options.socketSendBuffer > 0) {
                 // A fixed kernel buffer: a client that stops reading is noticed after this much
                 // (its events then wait in its bounded queue) instead of after megabytes.
@@ -250,12 +408,17 @@ struct Server::Impl {
         unixAcceptor->async_accept(
             [this](const asio::error_code& ec, asio::local::stream_protocol::socket socket) {
                 if (ec) {
-                    if (ec != asio::error::operation_aborted) acceptUnix();
+                    acceptFailed(ec, unixBackoff, [this] { acceptUnix(); });
                     return;
                 }
-                // The socket file's permissions decide who may connect: such a peer is a local
-                // user trusted with the whole daemon, so admin (system.shutdown, force_release).
-                adopt(Socket(std::move(socket)), "unix", "unix", true, proto::Role::kAdmin);
+                unixBackoff.accepted();
+                if (refuseOverLimit(socket, "unix")) {
+                    acceptUnix();
+                    return;
+                }
+                // The socket file (0600) decides who may connect: its owner, with the role the
+                // config gives (access.unix_role: operator, or admin for system.shutdown).
+                adopt(Socket(std::move(socket)), "unix", "unix", true, options.unixRole);
                 acceptUnix();
             });
     }
@@ -285,13 +448,10 @@ Status Server::start() {
         }
         if (!o.unixPath.empty()) {
             binding = o.unixPath;
-            std::error_code ignored;
-            std::filesystem::remove(o.unixPath, ignored);  // a stale socket from a crash
-            impl_->unixAcceptor.emplace(impl_->io,
-                                        asio::local::stream_protocol::endpoint(o.unixPath));
-            // Whoever can open the socket is admin: only its owner may.
-            std::filesystem::permissions(o.unixPath, std::filesystem::perms::owner_read |
-                                                         std::filesystem::perms::owner_write);
+            impl_->unixAcceptor.emplace(impl_->io);
+            auto bound = net::bindUnixListener(*impl_->unixAcceptor, o.unixPath);
+            if (!bound) return fail(std::move(bound).error());
+            impl_->unixFile = std::move(*bound);
             impl_->acceptUnix();
         }
     } catch (const std::system_error& e) {
@@ -305,10 +465,17 @@ Status Server::start() {
         return err;
     }
     impl_->thread = std::thread([this] {
-        try {
-            impl_->io.run();
-        } catch (const std::exception& e) {
-            spdlog::critical("io thread stopped: {}", e.what());
+        // A handler that throws unwinds out of run(); the loop goes on with the next handler
+        // (asio keeps the context running), so one bad request cannot stop every connection.
+        while (true) {
+            try {
+                impl_->io.run();
+                return;
+            } catch (const std::exception& e) {
+                spdlog::error("io thread: a handler threw: {}; serving on", e.what());
+            } catch (...) {
+                spdlog::error("io thread: a handler threw a non-standard exception; serving on");
+            }
         }
     });
     return ok();
@@ -322,6 +489,8 @@ void Server::stop() {
         asio::error_code ignored;
         if (impl_->tcp) impl_->tcp->close(ignored);
         if (impl_->unixAcceptor) impl_->unixAcceptor->close(ignored);
+        impl_->tcpBackoff.cancel();
+        impl_->unixBackoff.cancel();
         auto connections = impl_->connections;
         for (auto& [raw, connection] : connections) connection->closeWhenFlushed();
         impl_->stopping = true;
@@ -329,10 +498,7 @@ void Server::stop() {
         grace.async_wait([this](const asio::error_code&) { impl_->io.stop(); });
     });
     impl_->thread.join();
-    if (!impl_->options.unixPath.empty()) {
-        std::error_code ignored;
-        std::filesystem::remove(impl_->options.unixPath, ignored);
-    }
+    if (impl_->unixFile) net::removeUnixSocket(*impl_->unixFile);
 }
 
 std::uint16_t Server::tcpPort() const { return impl_->boundPort; }
@@ -343,9 +509,13 @@ void Server::flushEvents(const std::shared_ptr<Session>& session) {
     asio::post(impl_->io, [this, weak] {
         auto s = weak.lock();
         if (!s) return;
+        // Collected first: flushing may close a connection (its outbox over the limit), which
+        // erases it from the map being walked.
+        std::vector<std::shared_ptr<Connection>> targets;
         for (auto& [raw, connection] : impl_->connections) {
-            if (connection->session() == s) connection->flushEvents();
+            if (connection->session() == s) targets.push_back(connection);
         }
+        for (auto& connection : targets) connection->flushEvents();
     });
 }
 

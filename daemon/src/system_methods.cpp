@@ -54,7 +54,7 @@ void App::registerSystemMethods() {
 void App::registerAccessMethods() {
     methods_.add({"auth.login", Role::kObserver,
                   "Become operator with the token from the configured token file",
-                  {{"token", s::string(), true, "the token"}}, s::object()},
+                  {{"token", s::string(4096), true, "the token"}}, s::object()},
                  [this](CallContext& ctx, const Params& p) -> Expected<Json> {
                      const std::string& peer = ctx.session->peerAddress;
                      if (const long long wait = logins_.waitMs(peer); wait > 0) {
@@ -127,7 +127,7 @@ void App::registerAccessMethods() {
 void App::registerEventMethods() {
     methods_.add({"events.subscribe", Role::kObserver,
                   "Receive events of these topics ('*' for all), starting from a snapshot",
-                  {{"topics", s::arrayOf(s::string(), 64), true, "topic names or '*'"}},
+                  {{"topics", s::arrayOf(s::string(s::kMaxIdLength), 64), true, "topic names or '*'"}},
                   s::object()},
                  [this](CallContext& ctx, const Params& p) -> Expected<Json> {
                      auto& session = ctx.session;
@@ -137,18 +137,25 @@ void App::registerEventMethods() {
                          std::weak_ptr<Session> weak = session;
                          session->subscription =
                              bus_.subscribe(config_.eventQueue, [this, weak] {
-                                 if (auto strong = weak.lock(); strong && server_) {
-                                     server_->flushEvents(strong);
-                                 }
+                                 if (auto strong = weak.lock()) wakeSubscriber(strong);
                              });
                      }
                      auto current = session->subscription->topics();
                      current.insert(topics.begin(), topics.end());
+                     if (current.size() > config_.maxSubscriptions) {
+                         return Error::limitExceeded(
+                             "topics", static_cast<double>(config_.maxSubscriptions),
+                             static_cast<double>(current.size()),
+                             "this connection would follow " + std::to_string(current.size()) +
+                                 " topics; limits.max_subscriptions allows " +
+                                 std::to_string(config_.maxSubscriptions) +
+                                 " (subscribe to '*' for all, or unsubscribe some)");
+                     }
                      session->subscription->setTopics(current);
                      return Json{{"topics", current}, {"snapshot", statusSnapshot()}};
                  });
     methods_.add({"events.unsubscribe", Role::kObserver, "Stop receiving these topics",
-                  {{"topics", s::arrayOf(s::string(), 64), true, "topic names or '*'"}},
+                  {{"topics", s::arrayOf(s::string(s::kMaxIdLength), 64), true, "topic names or '*'"}},
                   s::object()},
                  [](CallContext& ctx, const Params& p) -> Expected<Json> {
                      auto& sub = ctx.session->subscription;

@@ -81,7 +81,23 @@ Status checkAgainstSchema(const std::string& field, const Json& s, const Json& v
         if (s.contains("maximum") && v > s["maximum"].get<double>()) return mismatch(field, s, value);
         return ok();
     }
-    if (type == "string" && !value.is_string()) return mismatch(field, s, value);
+    if (type == "string") {
+        if (!value.is_string()) return mismatch(field, s, value);
+        if (s.contains("maxLength")) {
+            // JSON Schema counts characters: UTF-8 lead bytes, not continuation bytes.
+            const auto& text = value.get_ref<const std::string&>();
+            std::size_t characters = 0;
+            for (const char c : text) characters += (static_cast<unsigned char>(c) & 0xC0u) != 0x80u ? 1 : 0;
+            const auto limit = s["maxLength"].get<std::size_t>();
+            if (characters > limit) {
+                return Error::invalidParams(field, "a string of at most " + std::to_string(limit) + " characters",
+                                            static_cast<std::int64_t>(characters),
+                                            field + " is " + std::to_string(characters) +
+                                                " characters long; the most it may be is " +
+                                                std::to_string(limit));
+            }
+        }
+    }
     if (type == "boolean" && !value.is_boolean()) return mismatch(field, s, value);
     if (type == "object" && !value.is_object()) return mismatch(field, s, value);
     if (type == "array") {
@@ -197,7 +213,7 @@ Json integer(std::optional<double> minimum, std::optional<double> maximum) {
     return s;
 }
 
-Json string() { return {{"type", "string"}}; }
+Json string(std::size_t maxLength) { return {{"type", "string"}, {"maxLength", maxLength}}; }
 Json boolean() { return {{"type", "boolean"}}; }
 
 Json oneOf(const std::vector<std::string>& choices) {

@@ -17,4 +17,5 @@ cup_add_test_executable(core_tests unit
         model_fit_test.cpp
         shot_analysis_test.cpp
         sweep_fit_test.cpp
+        photon_transfer_test.cpp
     LIBS cup::core)

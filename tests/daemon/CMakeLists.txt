@@ -12,6 +12,8 @@ cup_add_test_executable(daemon_tests unit
         sweep_state_test.cpp
         pictures_test.cpp
         job_runner_test.cpp
+        dispatcher_test.cpp
+        config_limits_test.cpp
     LIBS cup::daemon opencv_imgproc opencv_imgcodecs opencv_core)
 target_include_directories(daemon_tests PRIVATE ${CMAKE_SOURCE_DIR}/daemon/src/storage
                                                 ${CMAKE_SOURCE_DIR}/daemon/src/sweep

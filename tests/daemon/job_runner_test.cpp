@@ -93,6 +93,78 @@ TEST(JobRunner, TheRunnerIsIdleWhenTheDoneCallbackRuns) {
     EXPECT_EQ((*finished)["state"], "done");
 }
 
+// The outcome handed to `done`, waited for with a bound.
+Expected<Json> outcomeOf(JobRunner& runner, JobWork work, const char* kind = "shot") {
+    auto outcome = std::make_shared<std::promise<Expected<Json>>>();
+    auto id = runner.submit({kind, Json::object(), std::move(work),
+                             [outcome](const Expected<Json>& r) { outcome->set_value(r); }});
+    if (!id) return fail(std::move(id).error());
+    auto f = outcome->get_future();
+    if (f.wait_for(seconds(30)) != std::future_status::ready) return Error::internal("no outcome");
+    return f.get();
+}
+
+TEST(JobRunner, AJobThatThrowsFailsAloneWithTheInternalCodeAndItsId) {
+    // Before: the exception left the worker thread and std::terminate ended the daemon.
+    JobRunner runner(/*queue=*/false, 4);
+    auto thrown = outcomeOf(runner, [](JobContext&) -> Expected<Json> {
+        Json null;
+        return Json(null.value("reconstruction", 0));  // nlohmann's type_error.306
+    });
+    ASSERT_FALSE(thrown);
+    EXPECT_EQ(thrown.error().code, ErrorCode::kInternal);
+    const std::string jobId = std::get<std::string>(thrown.error().data.at("job_id"));
+    EXPECT_NE(thrown.error().message.find(jobId), std::string::npos) << thrown.error().message;
+    EXPECT_NE(thrown.error().message.find("type_error"), std::string::npos) << thrown.error().message;
+    auto record = runner.get(jobId);
+    ASSERT_TRUE(record);
+    EXPECT_EQ((*record)["state"], "failed");
+    EXPECT_EQ((*record)["error"]["code"], -32603);
+    EXPECT_FALSE(runner.current().has_value());
+
+    // The worker is still there for the next job, and so for anything thrown that is no
+    // std::exception.
+    auto odd = outcomeOf(runner, [](JobContext&) -> Expected<Json> { throw 42; });
+    ASSERT_FALSE(odd);
+    EXPECT_EQ(odd.error().code, ErrorCode::kInternal);
+    auto next = outcomeOf(runner, [](JobContext&) -> Expected<Json> { return Json{{"ran", true}}; });
+    ASSERT_TRUE(next) << next.error().message;
+    EXPECT_EQ((*next)["ran"], true);
+}
+
+TEST(JobRunner, ACompletionHandlerThatThrowsLeavesTheRunnerWorking) {
+    JobRunner runner(/*queue=*/true, 4);  // the second job waits for the first
+    auto id = runner.submit({"shot", Json::object(),
+                             [](JobContext&) -> Expected<Json> { return Json{{"ran", 1}}; },
+                             [](const Expected<Json>&) { throw std::runtime_error("reply failed"); }});
+    ASSERT_TRUE(id);
+    auto next = outcomeOf(runner, [](JobContext&) -> Expected<Json> { return Json{{"ran", 2}}; });
+    ASSERT_TRUE(next) << next.error().message;
+    EXPECT_EQ((*next)["ran"], 2);
+    auto first = runner.get(*id);
+    ASSERT_TRUE(first);
+    EXPECT_EQ((*first)["state"], "done");
+}
+
+TEST(JobRunner, TheHistoryOfEndedJobsIsBoundedInBytes) {
+    // 400-byte results under a 1000-byte budget: two at most stay, the newest always.
+    JobRunner runner(/*queue=*/false, 4, /*historyBytes=*/1000);
+    std::vector<std::string> ids;
+    for (int k = 0; k < 6; ++k) {
+        auto outcome = outcomeOf(runner, [k](JobContext& job) -> Expected<Json> {
+            return Json{{"id", job.id}, {"k", k}, {"blob", std::string(400, 'x')}};
+        });
+        ASSERT_TRUE(outcome) << outcome.error().message;
+        ids.push_back((*outcome)["id"].get<std::string>());
+    }
+    std::size_t kept = 0;
+    for (const auto& id : ids) kept += runner.get(id) ? 1 : 0;
+    EXPECT_GE(kept, 1u);
+    EXPECT_LE(kept, 2u);
+    EXPECT_TRUE(runner.get(ids.back())) << "the newest job must stay";
+    EXPECT_FALSE(runner.get(ids.front()));
+}
+
 }  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon

@@ -12,6 +12,10 @@ cup_add_test_executable(integration_tests integration
         shot_test.cpp
         sweep_test.cpp
         pictures_test.cpp
+        calibration_gain_test.cpp
+        limits_test.cpp
+        hardening_test.cpp
+        responsiveness_test.cpp
     LIBS cup::client cup::core cup::drivers nlohmann_json::nlohmann_json HDF5::HDF5
          opencv_imgcodecs opencv_core)
 set(CMAKE_CROSSCOMPILING_EMULATOR "${_cupSavedEmulator}")

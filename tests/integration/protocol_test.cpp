@@ -148,7 +148,9 @@ TEST_F(Protocol, DiscoverMatchesTheMethodTableAndTheMetaSchema) {
 TEST_F(Protocol, ShutdownFromTheUnixSocketExitsZero) {
     TempDir dir;
     const std::string socketPath = dir.path() + "/cupd.sock";
-    DaemonProcess d(Json{{"sim", nullptr}}, {"--unix", socketPath});
+    // Unix-socket peers are operators unless the config makes them admin (limits_test.cpp).
+    DaemonProcess d(Json{{"sim", nullptr}, {"access", {{"unix_role", "admin"}}}},
+                    {"--unix", socketPath});
     ASSERT_TRUE(d.start()) << d.output();
     auto tcp = RpcClient::connectTcp("127.0.0.1", d.port());
     ASSERT_TRUE(tcp);

@@ -70,6 +70,24 @@ TEST(MethodTable, BadParamsNameTheFieldExpectedAndGot) {
     EXPECT_FALSE(validateParams(list, Json::parse(R"({"delays_fs":[1,2,3,4]})")));
 }
 
+TEST(MethodTable, StringsHaveAMaximumLengthInCharacters) {
+    MethodSpec spec{"shot.acquire", Role::kOperator, "", {{"label", schema::string(), false, ""}}};
+    EXPECT_EQ(spec.params[0].schema["maxLength"], schema::kMaxTextLength);
+    const std::string atLimit(schema::kMaxTextLength, 'x');
+    EXPECT_TRUE(validateParams(spec, Json{{"label", atLimit}}));
+    auto over = validateParams(spec, Json{{"label", atLimit + "x"}});
+    ASSERT_FALSE(over);
+    EXPECT_EQ(over.error().code, ErrorCode::kInvalidParams);
+    EXPECT_EQ(std::get<std::string>(over.error().data.at("field")), "label");
+    EXPECT_NE(over.error().message.find(std::to_string(schema::kMaxTextLength)), std::string::npos);
+    // Characters, not bytes: 256 two-byte characters pass.
+    std::string accents;
+    for (std::size_t k = 0; k < schema::kMaxTextLength; ++k) accents += "\xc3\xa9";
+    auto accented = validateParams(spec, Json{{"label", accents}});
+    EXPECT_TRUE(accented) << (accented ? "" : accented.error().describe());
+    EXPECT_FALSE(validateParams(spec, Json{{"label", accents + "\xc3\xa9"}}));
+}
+
 // Found while writing tests/fuzz: `got` quoted the first 77 bytes of the value, which could end
 // inside a multi-byte character; the response then could not be printed (dump() threw in the io
 // thread).

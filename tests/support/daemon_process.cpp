@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -64,6 +65,10 @@ bool DaemonProcess::start(std::chrono::milliseconds timeout) {
     if (pid_ == 0) {
         ::dup2(pipeFds[1], 1);
         ::dup2(pipeFds[1], 2);
+        if (openFileLimit_ > 0) {
+            const rlimit limit{openFileLimit_, openFileLimit_};
+            ::setrlimit(RLIMIT_NOFILE, &limit);
+        }
         std::vector<char*> argv;
         for (auto& a : args) argv.push_back(a.data());
         argv.push_back(nullptr);
@@ -87,6 +92,7 @@ bool DaemonProcess::start(std::chrono::milliseconds timeout) {
         int status = 0;
         if (::waitpid(pid_, &status, WNOHANG) == pid_) {
             pid_ = -1;
+            exitStatus_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
             readAvailable(0);
             return false;
         }

@@ -35,7 +35,14 @@ public:
     int waitExit(std::chrono::milliseconds timeout);
 
     std::uint16_t port() const { return port_; }
+    pid_t pid() const { return pid_; }
+    // The exit status when start() found that cupd had exited (−1 before or otherwise).
+    int exitStatus() const { return exitStatus_; }
     const std::string& dataDir() const { return dataDir_; }
+    // Before start(): use another daemon's data dir (tests of what two daemons there do).
+    void useDataDir(std::string dir) { dataDir_ = std::move(dir); }
+    // Before start(): cupd runs with at most this many open files (RLIMIT_NOFILE).
+    void limitOpenFiles(unsigned count) { openFileLimit_ = count; }
     const std::string& configPath() const { return configPath_; }
     const std::string& workDir() const { return workDir_; }
     std::string output();  // what cupd printed so far (stdout and stderr)
@@ -50,6 +57,8 @@ private:
     std::string dataDir_;
     std::string configPath_;
     pid_t pid_ = -1;
+    int exitStatus_ = -1;
+    unsigned openFileLimit_ = 0;  // 0: inherited
     int outFd_ = -1;
     std::string output_;
     std::uint16_t port_ = 0;

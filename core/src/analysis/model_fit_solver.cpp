@@ -102,7 +102,8 @@ void WeightedResiduals::evaluate(const ParamVector& params, double* residuals,
 }
 
 SolveOutcome solveLeastSquares(const WeightedResiduals& residuals, const ParameterLimits& limits,
-                               int maxIterations, double functionTolerance, ParamVector& params) {
+                               int maxIterations, double functionTolerance, ParamVector& params,
+                               const std::optional<std::chrono::steady_clock::time_point>& deadline) {
     ceres::Problem::Options problemOptions;
     problemOptions.cost_function_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem problem(problemOptions);
@@ -121,6 +122,10 @@ SolveOutcome solveLeastSquares(const WeightedResiduals& residuals, const Paramet
     options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
     options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
     options.max_num_iterations = maxIterations;
+    if (deadline) {
+        const double left = std::chrono::duration<double>(*deadline - std::chrono::steady_clock::now()).count();
+        options.max_solver_time_in_seconds = std::max(1e-3, left);
+    }
     // One thread: the whole frame is one residual block, which Ceres evaluates on one thread
     // whatever num_threads says, while it would keep an N × 16 Jacobian scratch per thread.
     // The evaluation runs its own OpenMP team of ModelFitOptions::threads instead.

@@ -4,6 +4,8 @@
 // (TOOLCHAIN.md §9).
 
 #include <array>
+#include <chrono>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,7 +61,9 @@ struct SolveOutcome {
 
 // Levenberg–Marquardt from `params` (updated in place, canonicalised), Ceres' output silenced;
 // it stops when a step changes the cost by less than `functionTolerance` of it.
+// A `deadline` bounds Ceres' time too (a shot's timeout_s): past it the solve stops where it is.
 SolveOutcome solveLeastSquares(const WeightedResiduals& residuals, const ParameterLimits& limits,
-                               int maxIterations, double functionTolerance, ParamVector& params);
+                               int maxIterations, double functionTolerance, ParamVector& params,
+                               const std::optional<std::chrono::steady_clock::time_point>& deadline = std::nullopt);
 
 }  // namespace cup::core::fit

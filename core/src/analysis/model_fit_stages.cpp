@@ -63,7 +63,8 @@ void firstSolve(Solution& a, int maxIterations, const ModelFitInput& in,
     // held the ellipticity takes the stretch, and the final solve frees the (sub-pixel) offset.
     ParameterLimits held = limits;
     held.fixed[kOffsetX] = held.fixed[kOffsetY] = true;
-    a.last = solveLeastSquares(*s.residuals, held, maxIterations, kFirstTolerance, a.params);
+    a.last = solveLeastSquares(*s.residuals, held, maxIterations, kFirstTolerance, a.params,
+                               in.options.deadline);
     a.iterations += a.last.iterations;
     a.reducedCost = reducedCost(a.last, s, held);
 }
@@ -82,7 +83,8 @@ void finalSolve(Solution& a, bool quick, const ModelFitInput& in, const ModelCon
     const ParamVector weightModel = a.params;
     const Setup s = makeSetup(in, context, noise, a.box, a.blurRadius, &weightModel, a.model);
     a.model = s.model;
-    a.last = solveLeastSquares(*s.residuals, limits, maxIterations, kFinalTolerance, a.params);
+    a.last = solveLeastSquares(*s.residuals, limits, maxIterations, kFinalTolerance, a.params,
+                               in.options.deadline);
     a.iterations += a.last.iterations;
     // With |l1| = |l2| the arms are interchangeable but for the ±δt/2 offset of their
     // envelopes, which the path from the start cannot see: try the other labelling under the
@@ -96,7 +98,8 @@ void finalSolve(Solution& a, bool quick, const ModelFitInput& in, const ModelCon
         swapped[kOffsetX] = -swapped[kOffsetX];
         swapped[kOffsetY] = -swapped[kOffsetY];
         const SolveOutcome other =
-            solveLeastSquares(*s.residuals, limits, kSwapIterations, kFinalTolerance, swapped);
+            solveLeastSquares(*s.residuals, limits, kSwapIterations, kFinalTolerance, swapped,
+                              in.options.deadline);
         a.iterations += other.iterations;
         if (other.usable && other.cost < a.last.cost) {
             a.params = swapped;

@@ -128,6 +128,7 @@ Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& in) {
         }
         fit.options.saturationAdu = in.saturationAdu;
         fit.options.threads = in.fitThreads;
+        fit.options.deadline = in.deadline;
         fit.options.predictMeasurement = false;
         auto result = fitLightSpring(fit);
         if (result) {

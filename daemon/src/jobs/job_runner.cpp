@@ -1,11 +1,15 @@
+#include <iterator>
+
+#include <spdlog/spdlog.h>
+
 #include <cup/daemon/event_bus.h>
 #include <cup/daemon/jobs.h>
 #include <cup/proto/jsonrpc.h>
 
 namespace cup::daemon {
 
-JobRunner::JobRunner(bool queue, std::size_t maxQueue)
-    : queue_(queue), maxQueue_(maxQueue), worker_([this] { run(); }) {}
+JobRunner::JobRunner(bool queue, std::size_t maxQueue, std::size_t historyBytes)
+    : queue_(queue), maxQueue_(maxQueue), historyBytes_(historyBytes), worker_([this] { run(); }) {}
 
 JobRunner::~JobRunner() { shutdown(); }
 
@@ -51,12 +55,28 @@ Expected<std::string> JobRunner::submit(JobRequest request) {
 void JobRunner::remember(const std::shared_ptr<Job>& job) {
     jobs_[job->id] = job;
     order_.push_back(job->id);
-    while (order_.size() > kKept) {
-        auto it = jobs_.find(order_.front());
-        if (it != jobs_.end() && it->second != running_ && it->second->state != "queued") {
-            jobs_.erase(it);
+    forget();
+}
+
+void JobRunner::forget() {
+    // Oldest first; a job that has not ended yet stays (and keeps its place), whatever it costs,
+    // and so does the newest, so that a client polling jobs.get finds the job it just ran.
+    auto it = order_.begin();
+    while (order_.size() > 1 && it != std::prev(order_.end()) &&
+           (order_.size() > kKept || keptBytes_ > historyBytes_)) {
+        auto job = jobs_.find(*it);
+        if (job == jobs_.end()) {
+            it = order_.erase(it);
+            continue;
         }
-        order_.pop_front();
+        const std::string& state = job->second->state;
+        if (job->second == running_ || state == "queued" || state == "running") {
+            ++it;
+            continue;
+        }
+        keptBytes_ -= std::min(keptBytes_, job->second->bytes);
+        jobs_.erase(job);
+        it = order_.erase(it);
     }
 }
 
@@ -101,7 +121,7 @@ Expected<Json> JobRunner::cancel(const std::string& id) {
         }
         Error aborted{ErrorCode::kAborted, "job " + id + " was cancelled before it started", {}};
         job.error = proto::errorObject(aborted);
-        if (job.done) job.done(fail(std::move(aborted)));
+        if (job.done) notifyGuarded(job.id, job.kind, job.done, fail(std::move(aborted)));
     } else if (job.state == "running") {
         job.stop.request_stop();
     } else {
@@ -135,9 +155,10 @@ void JobRunner::shutdown() {
             job->state = "cancelled";
             job->finished = isoTimeNow();
             if (job->done) {
-                job->done(fail(Error{ErrorCode::kAborted,
-                                     "job " + job->id + " was cancelled: the daemon is shutting down",
-                                     {}}));
+                notifyGuarded(job->id, job->kind, job->done,
+                              fail(Error{ErrorCode::kAborted,
+                                         "job " + job->id + " was cancelled: the daemon is shutting down",
+                                         {}}));
             }
         }
         pending_.clear();
@@ -166,8 +187,7 @@ void JobRunner::run() {
         };
         lock.unlock();
 
-        Expected<Json> outcome = job->work ? job->work(context)
-                                           : Expected<Json>(Error::internal("job without work"));
+        Expected<Json> outcome = runGuarded(*job, context);
 
         lock.lock();
         job->finished = isoTimeNow();
@@ -178,14 +198,51 @@ void JobRunner::run() {
             job->state = outcome.error().code == ErrorCode::kAborted ? "cancelled" : "failed";
             job->error = proto::errorObject(outcome.error());
         }
+        job->bytes = proto::toText(job->params).size() + proto::toText(job->result).size() +
+                     proto::toText(job->error).size();
+        keptBytes_ += job->bytes;
+        forget();
         JobDone done = std::move(job->done);
         // Free before the reply goes out: a client that submits its next job the moment it
         // has the answer must not find this one still "running".
         running_.reset();
         lock.unlock();
-        if (done) done(outcome);
+        if (done) notifyGuarded(job->id, job->kind, done, outcome);
         lock.lock();
     }
+}
+
+Expected<Json> JobRunner::runGuarded(Job& job, JobContext& context) {
+    // The worker is the only thread that owns the instruments: a job that throws must fail
+    // alone, not end the daemon (std::terminate) or leave the runner without a worker.
+    try {
+        if (!job.work) return Error::internal("job " + job.id + " has no work");
+        return job.work(context);
+    } catch (const std::exception& e) {
+        return thrown(job.id, job.kind, e.what());
+    } catch (...) {
+        return thrown(job.id, job.kind, "an exception that is not a std::exception");
+    }
+}
+
+void JobRunner::notifyGuarded(const std::string& id, const std::string& kind, const JobDone& done,
+                              const Expected<Json>& outcome) {
+    try {
+        done(outcome);
+    } catch (const std::exception& e) {
+        spdlog::error("job {} ({}): its completion handler threw: {}", id, kind, e.what());
+    } catch (...) {
+        spdlog::error("job {} ({}): its completion handler threw", id, kind);
+    }
+}
+
+Error JobRunner::thrown(const std::string& id, const std::string& kind, const std::string& what) {
+    spdlog::error("job {} ({}) threw: {}", id, kind, what);
+    Error e = Error::internal("job " + id + " (" + kind + ") failed unexpectedly: " + what +
+                              "; the daemon is still running (report this with the log)");
+    e.data["job_id"] = id;
+    e.data["kind"] = kind;
+    return e;
 }
 
 }  // namespace cup::daemon

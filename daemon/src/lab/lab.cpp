@@ -10,6 +10,8 @@
 
 #include <cup/drivers/device_config_fields.h>
 
+#include "../util/guarded.h"
+
 namespace cup::daemon {
 
 namespace {
@@ -72,9 +74,8 @@ Expected<std::unique_ptr<Lab>> Lab::open(const DaemonConfig& config, EventBus& b
         const sim::StreakSettings streak = sim::defaultStreakSettings(world);
         lab->geometry_.timeRangePs = units::secondsToPs(streak.timeRange);
         lab->geometry_.mcpGain = streak.mcpGain;
-        lab->geometry_.gainAduPerE = world.sensor.gainAduPerE;
-        lab->geometry_.excessNoiseFactor = world.sensor.excessNoiseFactor;
-        lab->geometry_.readNoiseE = world.sensor.readNoiseE;
+        // The sensor's noise is not copied from the world: a lab knows it only by measuring
+        // it (calibrate.gain); until then the nominal values of CupGeometry stand in.
         // The world's source is the configured one, so that the scene and the analysis agree
         // until someone changes one of them (sim.* can make them disagree on purpose).
         lab->source_.l1 = world.source.l1;
@@ -215,17 +216,20 @@ void Lab::monitor() {
         monitorCv_.wait_for(lock, std::chrono::milliseconds(250), [this] { return stopping_; });
         if (stopping_) break;
         lock.unlock();
-        const Json now = deviceStates();
-        for (const auto& [name, state] : now.items()) {
-            if (last.value(name, Json()) != state) {
-                Json data{{"device", name}, {"state", state}, {"previous", last.value(name, Json())}};
-                if (auto d = device(name); d && !(*d)->lastError().empty()) {
-                    data["last_error"] = (*d)->lastError();
+        guarded("lab monitor", [&] {
+            const Json now = deviceStates();
+            for (const auto& [name, state] : now.items()) {
+                const Json before = last.contains(name) ? last[name] : Json();
+                if (before != state) {
+                    Json data{{"device", name}, {"state", state}, {"previous", before}};
+                    if (auto d = device(name); d && !(*d)->lastError().empty()) {
+                        data["last_error"] = (*d)->lastError();
+                    }
+                    bus_.publish("device.state", std::move(data));
                 }
-                bus_.publish("device.state", std::move(data));
             }
-        }
-        last = now;
+            last = now;
+        });
         lock.lock();
     }
 }

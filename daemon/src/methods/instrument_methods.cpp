@@ -85,25 +85,27 @@ void App::registerInstrumentMethods() {
     methods_.add({"source.configure", Role::kOperator,
                   "Change the source description (in the simulated lab also the scene)",
                   sourceParams, s::object()},
-                 [this](CallContext&, const Params& p) -> Expected<Json> {
-                     if (auto current = jobs_->current()) {
-                         Error e{ErrorCode::kBusy, "a job is running; change the source after it", {}};
-                         e.data["job_id"] = (*current)["job_id"].get<std::string>();
-                         return e;
-                     }
-                     auto updated = lab_->configureSource(p.raw());
-                     if (!updated) return fail(std::move(updated).error());
-                     return updated->toJson();
+                 [this](CallContext& ctx, const Params& p) -> Expected<Json> {
+                     // A job: the check that nothing runs and the change are one step (a shot
+                     // cannot start between them), and the simulated scene changes with it.
+                     Json raw = p.raw();
+                     return runJob(ctx, "source.configure", raw, true, [this, raw](JobContext&) -> Expected<Json> {
+                         auto updated = lab_->configureSource(raw);
+                         if (!updated) return fail(std::move(updated).error());
+                         return updated->toJson();
+                     });
                  });
 
     // Stage.
     methods_.add({"stage.get", Role::kObserver, "Where the delay stage is", {}, s::object()},
-                 [this](CallContext&, const Params&) -> Expected<Json> {
-                     auto stage = lab_->device("stage", true);
-                     if (!stage) return fail(std::move(stage).error());
-                     auto st = lab_->stage()->status();
-                     if (!st) return fail(std::move(st).error());
-                     return stageJson(*st);
+                 [this](CallContext& ctx, const Params&) -> Expected<Json> {
+                     return readInstrument(ctx, "stage.get", [this]() -> Expected<Json> {
+                         auto stage = lab_->device("stage", true);
+                         if (!stage) return fail(std::move(stage).error());
+                         auto st = lab_->stage()->status();
+                         if (!st) return fail(std::move(st).error());
+                         return stageJson(*st);
+                     });
                  });
     methods_.add({"stage.move", Role::kOperator, "Move the stage to a delay or a position",
                   {{"delay_fs", s::number(-1e7, 1e7), false, "the delay to set"},
@@ -147,14 +149,19 @@ void App::registerInstrumentMethods() {
     methods_.add({"stage.set_zero", Role::kOperator,
                   "Declare where δt = 0 is (default: the current position)",
                   {{"position_um", s::number(-1e6, 1e6), false, "the zero position"}}, s::object()},
-                 [this](CallContext&, const Params& p) -> Expected<Json> {
-                     auto stage = lab_->device("stage", true);
-                     if (!stage) return fail(std::move(stage).error());
+                 [this](CallContext& ctx, const Params& p) -> Expected<Json> {
+                     CUP_TRY(lab_->device("stage", true));
                      std::optional<double> at;
                      if (p.has("position_um")) at = p.at("position_um").get<double>();
-                     auto st = lab_->stage()->setZero(at);
-                     if (!st) return fail(std::move(st).error());
-                     return stageJson(*st);
+                     // A job: a sweep's delays are relative to the zero, which must not move
+                     // under it.
+                     return runJob(ctx, "stage.set_zero", p.raw(), true, [this, at](JobContext&) -> Expected<Json> {
+                         auto stage = lab_->device("stage", true);
+                         if (!stage) return fail(std::move(stage).error());
+                         auto st = lab_->stage()->setZero(at);
+                         if (!st) return fail(std::move(st).error());
+                         return stageJson(*st);
+                     });
                  });
 
     // DMD.
@@ -187,7 +194,7 @@ void App::registerInstrumentMethods() {
                   "Show a pseudo-random mask (seed, fill) or a mask image file from the data dir",
                   {{"seed", s::integer(0, 4294967295.0), false, "mask seed"},
                    {"fill", s::number(0.01, 0.99), false, "fraction of mirrors on (default 0.5)"},
-                   {"file", s::string(), false, "PNG under the data dir, non-zero = on"}},
+                   {"file", s::string(4096), false, "PNG under the data dir, non-zero = on"}},
                   s::object()},
                  [this, dmdJson](CallContext& ctx, const Params& p) -> Expected<Json> {
                      if (p.has("seed") == p.has("file")) {
@@ -243,7 +250,9 @@ void App::registerInstrumentMethods() {
     };
     methods_.add({"camera.get", Role::kObserver, "Readout camera and streak sweep settings", {},
                   s::object()},
-                 [cameraJson](CallContext&, const Params&) -> Expected<Json> { return cameraJson(); });
+                 [this, cameraJson](CallContext& ctx, const Params&) -> Expected<Json> {
+                     return readInstrument(ctx, "camera.get", cameraJson);  // reads the streak unit back
+                 });
     methods_.add({"camera.configure", Role::kOperator,
                   "Exposure, trigger, sweep time range and MCP gain for the next shots",
                   {{"exposure_us", s::number(1, 60e6), false, "exposure"},

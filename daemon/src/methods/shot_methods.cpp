@@ -81,13 +81,39 @@ void App::registerCalibrationMethods() {
                                        });
                      });
     }
+    methods_.add({"calibrate.gain", Role::kOperator,
+                  "Sensor gain, MCP excess noise and read noise by photon transfer: flat fields "
+                  "at several lamp levels, Operate mode at the shots' MCP gain",
+                  {{"levels", s::arrayOf(s::number(0, 1e6), 32), false,
+                    "lamp levels, photoelectrons per pixel, at least 5 (default 0, 250, 1000, 2500, 5000)"},
+                   {"frames", s::integer(2, 256), false, "frames per level (default 4)"},
+                   {"wait", s::boolean(), false, "reply when done (default true)"}},
+                  s::object()},
+                 [this](CallContext& ctx, const Params& p) -> Expected<Json> {
+                     const auto levels = p.has("levels") ? p.at("levels").get<std::vector<double>>()
+                                                         : kDefaultGainLevels;
+                     if (levels.size() < kMinGainLevels) {
+                         return Error::invalidParams("levels", "at least 5 lamp levels",
+                                                     static_cast<std::int64_t>(levels.size()));
+                     }
+                     const auto n = static_cast<std::size_t>(p.value("frames", 4));
+                     return runJob(ctx, "calibrate.gain", p.raw(), p.value("wait", true),
+                                   [this, levels, n](JobContext& job) -> Expected<Json> {
+                                       return acquisition_->calibrateGain(levels, n, job.stop);
+                                   },
+                                   [this](const Expected<Json>& r) {
+                                       if (r) bus_.publish("calibration.done", {{"step", "calibrate.gain"}, {"result", *r}});
+                                   });
+                 });
     methods_.add({"calibration.get", Role::kObserver,
                   "The calibrations in force, with whether each is stale", {}, s::object()},
                  [this](CallContext&, const Params&) -> Expected<Json> {
                      std::string sha;
                      if (auto choice = acquisition_->maskChoice()) sha = choice->sha256;
-                     return calibrations_.describe(sha, lab_->geometry().sensorRows(),
-                                                   lab_->geometry().width);
+                     Json all = calibrations_.describe(sha, lab_->geometry().sensorRows(),
+                                                       lab_->geometry().width);
+                     all["gain"] = calibrations_.describeGain(acquisition_->operateSettings().mcpGain);
+                     return all;
                  });
 }
 
@@ -116,13 +142,13 @@ void App::registerShotMethods() {
                                    });
                  });
     methods_.add({"shot.get", Role::kObserver, "A stored shot's summary",
-                  {{"shot_id", s::string(), true, "the shot"}}, s::object()},
+                  {{"shot_id", s::string(s::kMaxIdLength), true, "the shot"}}, s::object()},
                  [this](CallContext&, const Params& p) -> Expected<Json> {
                      return store_->summary(p.at("shot_id").get<std::string>());
                  });
     methods_.add({"shot.list", Role::kObserver, "Stored shots, newest first",
                   {{"limit", s::integer(1, 10000), false, "at most this many (default 50)"},
-                   {"before", s::string(), false, "only shots older than this shot id"}},
+                   {"before", s::string(s::kMaxIdLength), false, "only shots older than this shot id"}},
                   {{"type", "array"}}},
                  [this](CallContext&, const Params& p) -> Expected<Json> {
                      std::optional<std::string> before;
@@ -131,7 +157,7 @@ void App::registerShotMethods() {
                  });
     methods_.add({"shot.data", Role::kObserver,
                   "A stored shot's raw frame, mask, cube, one frame or a montage as npy or png",
-                  {{"shot_id", s::string(), true, "the shot"},
+                  {{"shot_id", s::string(s::kMaxIdLength), true, "the shot"},
                    {"item", s::oneOf({"raw", "mask", "cube", "frame", "montage", "angles", "streak"}), true,
                     "what: arrays, or the operator's pictures (montage as png: every k-th frame in "
                     "colour with its time; angles: angle vs time with fit and theory; streak: the "
@@ -139,60 +165,12 @@ void App::registerShotMethods() {
                    {"index", s::integer(0, 100000), false, "the frame, for item frame"},
                    {"format", s::oneOf({"npy", "png"}), false, "default npy (png for angles and streak)"}},
                   s::object()},
-                 [this](CallContext&, const Params& p) -> Expected<Json> {
-                     if (auto picture = pictureData(*store_, pictures_.get(), p)) return std::move(*picture);
-                     auto record = store_->load(p.at("shot_id").get<std::string>());
-                     if (!record) return fail(std::move(record).error());
-                     const std::string item = p.at("item").get<std::string>();
-                     const std::string format = p.value("format", std::string("npy"));
-                     const bool png = format == "png";
-                     if (item == "raw") {
-                         const auto& r = record->raw;
-                         auto bytes = png ? pngBytes(r) : Expected<std::vector<std::uint8_t>>(npyBytes({r.height, r.width}, r.pixels));
-                         if (!bytes) return fail(std::move(bytes).error());
-                         return encodedArray({r.height, r.width}, "uint16", format, *bytes);
-                     }
-                     if (item == "mask") {
-                         const std::vector<std::size_t> shape{record->maskHeight, record->maskWidth};
-                         auto bytes = png ? pngBytesMask(record->mask, record->maskHeight, record->maskWidth)
-                                          : Expected<std::vector<std::uint8_t>>(npyBytes(shape, record->mask));
-                         if (!bytes) return fail(std::move(bytes).error());
-                         return encodedArray(shape, "uint8", format, *bytes);
-                     }
-                     if (!record->cube) {
-                         return Error::notFound("cube", "shot " + record->shotId + " has no reconstruction (it was taken with reconstruct false); run recon.run");
-                     }
-                     const core::Cube& cube = *record->cube;
-                     if (item == "cube") {
-                         if (png) {
-                             return Error::invalidParams("format", "npy for item cube (use montage or frame for png)", format);
-                         }
-                         const std::vector<std::size_t> shape{cube.frames(), cube.height(), cube.width()};
-                         return encodedArray(shape, "float32", format,
-                                             npyBytes(shape, std::span<const float>(cube.data(), cube.size())));
-                     }
-                     core::Image image;
-                     if (item == "frame") {
-                         const auto index = static_cast<std::size_t>(p.value("index", 0));
-                         if (index >= cube.frames()) {
-                             return Error::invalidParams("index", "0 to " + std::to_string(cube.frames() - 1),
-                                                         static_cast<std::int64_t>(index));
-                         }
-                         image = core::Image(cube.height(), cube.width());
-                         const float* frame = cube.data() + index * cube.height() * cube.width();
-                         std::copy(frame, frame + image.size(), image.data());
-                     } else {
-                         image = montage(cube);
-                     }
-                     auto bytes = png ? pngBytes(image)
-                                      : Expected<std::vector<std::uint8_t>>(npyBytes(
-                                            {image.height(), image.width()},
-                                            std::span<const float>(image.data(), image.size())));
-                     if (!bytes) return fail(std::move(bytes).error());
-                     return encodedArray({image.height(), image.width()}, png ? "uint16" : "float32", format, *bytes);
+                 [this](CallContext& ctx, const Params& params) -> Expected<Json> {
+                     // On a reader: an HDF5 file is read (and a picture maybe drawn) per call.
+                     return readLater(ctx, [this, params] { return shotData(params); });
                  });
     auto reconParams = reconstructionParams();
-    reconParams.insert(reconParams.begin(), {"shot_id", s::string(), true, "the stored shot"});
+    reconParams.insert(reconParams.begin(), {"shot_id", s::string(s::kMaxIdLength), true, "the stored shot"});
     methods_.add({"recon.run", Role::kOperator,
                   "Reconstruct and analyse a stored raw frame again with other parameters",
                   reconParams, s::object()},
@@ -211,15 +189,68 @@ void App::registerShotMethods() {
                  });
 }
 
+Expected<Json> App::shotData(const Params& p) {
+    if (auto picture = pictureData(*store_, pictures_.get(), p)) return std::move(*picture);
+    auto record = store_->load(p.at("shot_id").get<std::string>());
+    if (!record) return fail(std::move(record).error());
+    const std::string item = p.at("item").get<std::string>();
+    const std::string format = p.value("format", std::string("npy"));
+    const bool png = format == "png";
+    if (item == "raw") {
+        const auto& r = record->raw;
+        auto bytes = png ? pngBytes(r) : Expected<std::vector<std::uint8_t>>(npyBytes({r.height, r.width}, r.pixels));
+        if (!bytes) return fail(std::move(bytes).error());
+        return encodedArray({r.height, r.width}, "uint16", format, *bytes);
+    }
+    if (item == "mask") {
+        const std::vector<std::size_t> shape{record->maskHeight, record->maskWidth};
+        auto bytes = png ? pngBytesMask(record->mask, record->maskHeight, record->maskWidth)
+                         : Expected<std::vector<std::uint8_t>>(npyBytes(shape, record->mask));
+        if (!bytes) return fail(std::move(bytes).error());
+        return encodedArray(shape, "uint8", format, *bytes);
+    }
+    if (!record->cube) {
+        return Error::notFound("cube", "shot " + record->shotId + " has no reconstruction (it was taken with reconstruct false); run recon.run");
+    }
+    const core::Cube& cube = *record->cube;
+    if (item == "cube") {
+        if (png) {
+            return Error::invalidParams("format", "npy for item cube (use montage or frame for png)", format);
+        }
+        const std::vector<std::size_t> shape{cube.frames(), cube.height(), cube.width()};
+        return encodedArray(shape, "float32", format,
+                            npyBytes(shape, std::span<const float>(cube.data(), cube.size())));
+    }
+    core::Image image;
+    if (item == "frame") {
+        const auto index = static_cast<std::size_t>(p.value("index", 0));
+        if (index >= cube.frames()) {
+            return Error::invalidParams("index", "0 to " + std::to_string(cube.frames() - 1),
+                                        static_cast<std::int64_t>(index));
+        }
+        image = core::Image(cube.height(), cube.width());
+        const float* frame = cube.data() + index * cube.height() * cube.width();
+        std::copy(frame, frame + image.size(), image.data());
+    } else {
+        image = montage(cube);
+    }
+    auto bytes = png ? pngBytes(image)
+                     : Expected<std::vector<std::uint8_t>>(npyBytes(
+                           {image.height(), image.width()},
+                           std::span<const float>(image.data(), image.size())));
+    if (!bytes) return fail(std::move(bytes).error());
+    return encodedArray({image.height(), image.width()}, png ? "uint16" : "float32", format, *bytes);
+}
+
 void App::registerJobMethods() {
     methods_.add({"jobs.get", Role::kObserver, "A job's state, progress and result",
-                  {{"job_id", s::string(), true, "the job"}}, s::object()},
+                  {{"job_id", s::string(s::kMaxIdLength), true, "the job"}}, s::object()},
                  [this](CallContext&, const Params& p) -> Expected<Json> {
                      return jobs_->get(p.at("job_id").get<std::string>());
                  });
     methods_.add({"jobs.cancel", Role::kOperator,
                   "Cancel a job (a reconstruction stops within one iteration)",
-                  {{"job_id", s::string(), true, "the job"}}, s::object()},
+                  {{"job_id", s::string(s::kMaxIdLength), true, "the job"}}, s::object()},
                  [this](CallContext&, const Params& p) -> Expected<Json> {
                      return jobs_->cancel(p.at("job_id").get<std::string>());
                  });

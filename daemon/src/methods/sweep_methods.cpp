@@ -33,16 +33,19 @@ void App::registerSweepMethods() {
                   "Sweep the delay: shots at each δt, Ω against δt, and the fit (time zero, chirp, τ0)",
                   startParams, s::object()},
                  [this](CallContext&, const Params& p) -> Expected<Json> { return sweeps_->start(p.raw()); });
-    const proto::ParamSpec id{"sweep_id", s::string(), true, "the sweep"};
+    const proto::ParamSpec id{"sweep_id", s::string(s::kMaxIdLength), true, "the sweep"};
     methods_.add({"sweep.get", Role::kObserver, "A sweep: state, points, fit", {id}, s::object()},
-                 [this](CallContext&, const Params& p) -> Expected<Json> {
-                     return sweeps_->get(p.at("sweep_id").get<std::string>());
+                 [this](CallContext& ctx, const Params& p) -> Expected<Json> {
+                     // On a reader: the sweep's lock may be held while its record is synced.
+                     const std::string sweepId = p.at("sweep_id").get<std::string>();
+                     return readLater(ctx, [this, sweepId] { return sweeps_->get(sweepId); });
                  });
     methods_.add({"sweep.list", Role::kObserver, "Sweeps, newest first, with their state",
                   {{"limit", s::integer(1, 10000), false, "at most this many (default 50)"}},
                   {{"type", "array"}}},
-                 [this](CallContext&, const Params& p) -> Expected<Json> {
-                     return sweeps_->list(static_cast<std::size_t>(p.value("limit", 50)));
+                 [this](CallContext& ctx, const Params& p) -> Expected<Json> {
+                     const auto limit = static_cast<std::size_t>(p.value("limit", 50));
+                     return readLater(ctx, [this, limit]() -> Expected<Json> { return sweeps_->list(limit); });
                  });
     const std::pair<const char*, const char*> requests[] = {
         {"pause", "Pause a running sweep: its current point is cancelled and redone on resume; the "

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "../storage/atomic_file.h"
+#include "../util/guarded.h"
 
 namespace cup::daemon::pictures {
 namespace {
@@ -81,11 +82,13 @@ void PictureService::run() {
         }
         drawing_.insert(input.shotId);
         lock.unlock();
-        if (!allOnDisk(shotsDir_, input)) {
-            (void)drawAll(input, PictureItem::kStreak);  // every picture; failures are logged
-            std::lock_guard statsLock(mutex_);
-            ++stats_.drawnInBackground;
-        }
+        guarded("pictures", [&] {
+            if (!allOnDisk(shotsDir_, input)) {
+                (void)drawAll(input, PictureItem::kStreak);  // every picture; failures are logged
+                std::lock_guard statsLock(mutex_);
+                ++stats_.drawnInBackground;
+            }
+        });
         lock.lock();
         drawing_.erase(input.shotId);
         changed_.notify_all();

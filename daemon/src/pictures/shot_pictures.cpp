@@ -1,6 +1,7 @@
 #include "shot_pictures.h"
 
 #include <cup/core/calibration.h>
+#include <cup/proto/json_read.h>
 
 #include <cmath>
 #include <cstdio>
@@ -107,17 +108,18 @@ Expected<ShotPictureInput> pictureInputFromRecord(ShotRecord record) {
 Status pictureAvailable(const std::string& shotId, const Json& summary, PictureItem item) {
     switch (item) {
         case PictureItem::kMontage:
-            if (!summary.contains("reconstruction") || !summary["reconstruction"].is_object()) {
+            if (proto::member(summary, "reconstruction") == nullptr ||
+                !proto::member(summary, "reconstruction")->is_object()) {
                 return missing(shotId, item, "it was taken with reconstruct false");
             }
             return ok();
         case PictureItem::kAngles: {
-            const Json analysis = summary.value("analysis", Json());
+            const Json& analysis = proto::objectAt(summary, "analysis");
             if (!analysis.is_object() || !analysis.contains("method")) {
                 return missing(shotId, item,
                                "it was not analysed (taken with reconstruct or analyze false)");
             }
-            const Json times = analysis.value("times_ps", Json());
+            const Json times = proto::valueAt(analysis, "times_ps");
             if (!times.is_array() || times.size() < 2) {
                 return missing(shotId, item,
                                "its analysis measured no petal angles on the reconstructed "
@@ -137,11 +139,11 @@ Expected<std::vector<std::uint8_t>> renderPicture(const ShotPictureInput& in, Pi
         case PictureItem::kMontage: {
             if (!in.cube) return missing(in.shotId, item, "its file holds no reconstruction");
             const double interval =
-                numberAt(in.summary.value("reconstruction", Json()), "frame_interval_ps");
+                numberAt(proto::objectAt(in.summary, "reconstruction"), "frame_interval_ps");
             return renderMontagePng(*in.cube, interval, titleOf(in));
         }
         case PictureItem::kAngles: {
-            const Json& a = in.summary["analysis"];
+            const Json& a = proto::objectAt(in.summary, "analysis");
             AnglePlotInput plot;
             plot.timesPs = in.timesPs;
             plot.anglesDeg = in.anglesDeg;

@@ -1,8 +1,11 @@
 #include "acquisition.h"
 
+#include <cmath>
+
 #include <spdlog/spdlog.h>
 
 #include <cup/core/mask.h>
+#include <cup/core/photon_transfer.h>
 #include <cup/core/units.h>
 #include <cup/drivers/dmd_pattern.h>
 #include <cup/sim/lab.h>
@@ -190,7 +193,18 @@ Expected<core::RawFrame> Acquisition::grab(std::chrono::milliseconds timeout) {
     return std::move(frame->image);
 }
 
-Expected<core::AveragedFrame> Acquisition::average(std::size_t frames, const std::stop_token& stop) {
+Status Acquisition::illuminateFlat(double photoelectrons) {
+    sim::SimLab* simLab = lab_.sim();
+    if (simLab == nullptr) {
+        say("calibration needs the flat lamp at " + std::to_string(photoelectrons) +
+            " photoelectrons per pixel: in the lab, set it now");
+        return ok();
+    }
+    return simLab->setIllumination(sim::Illumination::flat(photoelectrons));
+}
+
+Expected<std::vector<core::RawFrame>> Acquisition::take(std::size_t frames,
+                                                        const std::stop_token& stop) {
     CUP_TRY(ensureReady("camera"));
     CUP_TRY(configureCameraForCup());
     CUP_TRY(lab_.camera()->arm());
@@ -211,7 +225,13 @@ Expected<core::AveragedFrame> Acquisition::average(std::size_t frames, const std
     }
     (void)lab_.camera()->disarm();
     if (!outcome) return fail(std::move(outcome).error());
-    return core::averageFrames(taken);
+    return taken;
+}
+
+Expected<core::AveragedFrame> Acquisition::average(std::size_t frames, const std::stop_token& stop) {
+    auto taken = take(frames, stop);
+    if (!taken) return fail(std::move(taken).error());
+    return core::averageFrames(*taken);
 }
 
 Status Acquisition::restoreForShot() {
@@ -321,6 +341,97 @@ Expected<Json> Acquisition::calibrateMask(std::size_t frames, const std::stop_to
                 {"warnings", record.warnings}};
     calibrations_.setMask(std::move(record));
     return result;
+}
+
+namespace {
+
+// The pixels the flat lamp lights evenly in Operate mode: sensor rows that every frame of the
+// sweep reaches (from s·(B − 1) down to the mask's last row), a margin in from the edges the
+// mask and the sensor blur soften.
+Expected<core::PhotonTransferRegion> evenlyLit(const CupGeometry& g) {
+    constexpr std::size_t kMargin = 4;
+    const auto swept = static_cast<std::size_t>(
+        std::ceil(g.shearPixelsPerFrame * static_cast<double>(g.frames - 1) - 1e-9));
+    if (g.height < swept + 2 * kMargin + 4 || g.width < 2 * kMargin + 4) {
+        return Error{ErrorCode::kInvalidState,
+                     "calibrate.gain needs rows that every frame of the sweep lights: the mask's " +
+                         std::to_string(g.height) + " rows are too few for a sweep of " +
+                         std::to_string(swept) + " rows",
+                     {}};
+    }
+    return core::PhotonTransferRegion{swept + kMargin, g.height - swept - 2 * kMargin, kMargin,
+                                      g.width - 2 * kMargin};
+}
+
+Status checkUnsaturated(const std::vector<core::RawFrame>& frames,
+                        const core::PhotonTransferRegion& r, double level) {
+    for (const core::RawFrame& f : frames) {
+        for (std::size_t i = r.row0; i < r.row0 + r.rows; ++i) {
+            for (std::size_t j = r.column0; j < r.column0 + r.columns; ++j) {
+                if (f.at(i, j) == 65535) {
+                    return Error::invalidParams(
+                        "levels", "lamp levels below the sensor's full scale", level,
+                        "the flat field at " + std::to_string(level) +
+                            " photoelectrons per pixel saturates the sensor: choose lower levels");
+                }
+            }
+        }
+    }
+    return ok();
+}
+
+}  // namespace
+
+Expected<Json> Acquisition::calibrateGain(const std::vector<double>& levels, std::size_t frames,
+                                          const std::stop_token& stop) {
+    const CupGeometry& g = lab_.geometry();
+    const auto dark = calibrations_.darkFor(g.sensorRows(), g.width);
+    if (!dark) {
+        return Error{ErrorCode::kInvalidState,
+                     "calibrate.gain needs a dark frame of this sensor first: run calibrate.dark",
+                     {}};
+    }
+    auto region = evenlyLit(g);
+    if (!region) return fail(std::move(region).error());
+    // Operate mode: the MCP at the gain the shots use (Focus mode holds it at 0).
+    CUP_TRY(streakForShot());
+    const int mcpGain = operateSettings().mcpGain;
+    CUP_TRY(showAllOn());
+    std::vector<core::PhotonTransferLevel> series;
+    auto measure = [&](double level) -> Status {
+        CUP_TRY(illuminateFlat(level));
+        auto taken = take(frames, stop);
+        if (!taken) return fail(std::move(taken).error());
+        CUP_TRY(checkUnsaturated(*taken, *region, level));
+        core::PhotonTransferLevel l{level, {}};
+        for (const core::RawFrame& f : *taken) {
+            auto image = core::subtractDark(f, *dark);
+            if (!image) return fail(std::move(image).error());
+            l.frames.push_back(std::move(*image));
+        }
+        series.push_back(std::move(l));
+        return ok();
+    };
+    Status outcome = ok();
+    for (double level : levels) {
+        outcome = measure(level);
+        if (!outcome) break;
+    }
+    Status restored = restoreForShot();
+    CUP_TRY(outcome);
+    CUP_TRY(restored);
+    core::PhotonTransferOptions options;
+    options.region = *region;
+    auto transfer = core::measurePhotonTransfer(series, options);
+    if (!transfer) return fail(std::move(transfer).error());
+    GainCalibration record;
+    record.transfer = std::move(*transfer);
+    record.time = isoTimeNow();
+    record.levels = levels;
+    record.framesPerLevel = frames;
+    record.mcpGain = mcpGain;
+    calibrations_.setGain(std::move(record));
+    return calibrations_.describeGain(mcpGain);
 }
 
 }  // namespace cup::daemon

@@ -9,6 +9,7 @@
 #include <optional>
 #include <stop_token>
 #include <string>
+#include <vector>
 
 #include <cup/core/calibration.h>
 #include <cup/core/cube.h>
@@ -29,6 +30,11 @@ struct MaskChoice {
     std::string sha256;
     std::string file;  // when loaded from a file
 };
+
+// calibrate.gain's lamp levels (photoelectrons per pixel): lamp off for the read noise, then
+// up to where the default sensor is at a tenth of its range.
+inline const std::vector<double> kDefaultGainLevels{0, 250, 1000, 2500, 5000};
+inline constexpr std::size_t kMinGainLevels = 5;
 
 class Acquisition {
 public:
@@ -58,14 +64,20 @@ public:
     void setOperateSettings(const drivers::StreakUnitSettings& s);
 
     Status illuminate(const std::string& kind);  // light_spring | uniform | point | dark (sim)
+    Status illuminateFlat(double photoelectrons);  // the flat lamp at a level (sim)
 
     Expected<core::RawFrame> grab(std::chrono::milliseconds timeout);
+    Expected<std::vector<core::RawFrame>> take(std::size_t frames, const std::stop_token& stop);
     Expected<core::AveragedFrame> average(std::size_t frames, const std::stop_token& stop);
 
     // calibrate.dark / .psf / .mask: each leaves the lab ready for a shot again.
     Expected<Json> calibrateDark(std::size_t frames, const std::stop_token& stop);
     Expected<Json> calibratePsf(std::size_t frames, const std::stop_token& stop);
     Expected<Json> calibrateMask(std::size_t frames, const std::stop_token& stop);
+    // calibrate.gain: photon transfer in Operate mode at the shots' MCP gain, DMD all on, the
+    // flat lamp at each level (photoelectrons per pixel); needs a dark frame.
+    Expected<Json> calibrateGain(const std::vector<double>& levels, std::size_t frames,
+                                 const std::stop_token& stop);
 
 private:
     Status restoreForShot();

@@ -14,6 +14,64 @@ void CalibrationStore::setMask(MaskCalibrationRecord mask) {
     std::lock_guard lock(mutex_);
     mask_ = std::move(mask);
 }
+void CalibrationStore::setGain(GainCalibration gain) {
+    std::lock_guard lock(mutex_);
+    gain_ = std::move(gain);
+}
+std::optional<GainCalibration> CalibrationStore::gain() const {
+    std::lock_guard lock(mutex_);
+    return gain_;
+}
+std::optional<GainCalibration> CalibrationStore::gainFor(int mcpGain) const {
+    std::lock_guard lock(mutex_);
+    if (!gain_ || gain_->mcpGain != mcpGain) return std::nullopt;
+    return gain_;
+}
+
+core::ModelFitNoise GainCalibration::noise() const {
+    return {transfer.gainAduPerE, transfer.excessNoiseFactor, transfer.readNoiseE};
+}
+
+Json CalibrationStore::describeGain(int mcpGain) const {
+    std::lock_guard lock(mutex_);
+    if (!gain_) return nullptr;
+    const core::PhotonTransfer& t = gain_->transfer;
+    const bool current = gain_->mcpGain == mcpGain;
+    Json points = Json::array();
+    for (const auto& p : t.points) {
+        points.push_back({{"photoelectrons", p.photoelectrons},
+                          {"mean_adu", p.meanAdu},
+                          {"mean_stderr_adu", p.meanStderrAdu},
+                          {"variance_adu2", p.varianceAdu2},
+                          {"variance_stderr_adu2", p.varianceStderrAdu2}});
+    }
+    return {{"time", gain_->time},
+            {"levels", gain_->levels},
+            {"frames", gain_->framesPerLevel},
+            {"mcp_gain", gain_->mcpGain},
+            {"pixels", t.pixels},
+            {"gain_adu_per_e", t.gainAduPerE},
+            {"gain_stderr_adu_per_e", t.gainStderr},
+            {"excess_noise_factor", t.excessNoiseFactor},
+            {"excess_noise_factor_stderr", t.excessNoiseStderr},
+            {"read_noise_e", t.readNoiseE},
+            {"read_noise_stderr_e", t.readNoiseStderrE},
+            {"shot_noise_adu_per_adu", t.shotNoiseAduPerAdu},
+            {"shot_noise_stderr_adu_per_adu", t.shotNoiseStderr},
+            {"read_variance_adu2", t.readVarianceAdu2},
+            {"read_variance_stderr_adu2", t.readVarianceStderrAdu2},
+            {"offset_adu", t.offsetAdu},
+            {"variance_reduced_chi2", t.varianceChi2},
+            {"mean_reduced_chi2", t.meanChi2},
+            {"points", points},
+            {"warnings", t.warnings},
+            {"stale", !current},
+            {"why_stale", current ? Json(nullptr)
+                                  : Json("measured at MCP gain " + std::to_string(gain_->mcpGain) +
+                                         ", now " + std::to_string(mcpGain) +
+                                         ": run calibrate.gain again")}};
+}
+
 std::optional<DarkCalibration> CalibrationStore::dark() const {
     std::lock_guard lock(mutex_);
     return dark_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include <spdlog/spdlog.h>
 
@@ -12,6 +13,8 @@
 #include <cup/core/solver.h>
 #include <cup/core/units.h>
 #include <cup/daemon/app.h>
+#include <cup/proto/json_read.h>
+#include <cup/proto/jsonrpc.h>
 
 #include "../pictures/picture_service.h"
 
@@ -66,27 +69,67 @@ Json ReconstructionParams::toJson() const {
     return j;
 }
 
+namespace {
+
+// One optional member of the shot's params, of one type. The method table has checked the
+// params of a call already; a sweep record read back from disk has been checked by nothing, so
+// the types are checked here once more, with an error that names the field.
+template <typename T>
+Status readOptional(const Json& raw, const char* key, std::optional<T>& out) {
+    const Json* m = proto::member(raw, key);
+    if (m == nullptr) return ok();
+    if constexpr (std::is_same_v<T, bool>) {
+        if (!m->is_boolean()) return Error::invalidParams(key, "true or false", proto::toText(*m));
+        out = m->get<bool>();
+    } else if constexpr (std::is_same_v<T, std::string>) {
+        if (!m->is_string()) return Error::invalidParams(key, "a string", proto::toText(*m));
+        out = m->get<std::string>();
+    } else if constexpr (std::is_same_v<T, int>) {
+        auto v = proto::integerAt(raw, key, 1, 100000);
+        if (!v) return Error::invalidParams(key, "an integer from 1 to 100000", proto::toText(*m));
+        out = static_cast<int>(*v);
+    } else {
+        auto v = proto::numberAt(raw, key);
+        if (!v || !std::isfinite(*v)) return Error::invalidParams(key, "a number", proto::toText(*m));
+        out = *v;
+    }
+    return ok();
+}
+
+template <typename T>
+Status readInto(const Json& raw, const char* key, T& out) {
+    std::optional<T> v;
+    CUP_TRY(readOptional(raw, key, v));
+    if (v) out = std::move(*v);
+    return ok();
+}
+
+}  // namespace
+
 Expected<ShotParams> readShotParams(const proto::Params& p, int maxIterations) {
+    const Json& raw = p.raw();
+    if (!raw.is_object()) return Error::invalidParams("params", "an object", proto::toText(raw));
     ShotParams s;
-    if (p.has("delay_fs")) s.delayFs = p.at("delay_fs").get<double>();
-    s.reconstruct = p.value("reconstruct", true);
-    s.analyze = p.value("analyze", true);
-    s.save = p.value("save", true);
-    s.label = p.value("label", std::string());
-    s.timeoutS = p.value("timeout_s", s.timeoutS);
+    CUP_TRY(readOptional(raw, "delay_fs", s.delayFs));
+    CUP_TRY(readInto(raw, "reconstruct", s.reconstruct));
+    CUP_TRY(readInto(raw, "analyze", s.analyze));
+    CUP_TRY(readInto(raw, "save", s.save));
+    CUP_TRY(readInto(raw, "label", s.label));
+    CUP_TRY(readInto(raw, "timeout_s", s.timeoutS));
+    if (!(s.timeoutS > 0)) return Error::invalidParams("timeout_s", "a number > 0", s.timeoutS);
     auto& r = s.reconstruction;
-    r.algorithm = p.value("algorithm", r.algorithm);
     // pnp-ffdnet: the registry loads the model; a missing one fails the shot with its error.
-    if (p.has("iterations")) r.iterations = p.at("iterations").get<int>();
+    CUP_TRY(readInto(raw, "algorithm", r.algorithm));
+    CUP_TRY(readInto(raw, "iterations", r.iterations));
     if (r.iterations > maxIterations) {
         return Error::limitExceeded("iterations", maxIterations, r.iterations,
                                     "iterations " + std::to_string(r.iterations) +
                                         " exceeds limits.max_iterations (" +
                                         std::to_string(maxIterations) + ")");
     }
-    if (p.has("rho")) r.rho = p.at("rho").get<double>();
-    if (p.has("lambda")) r.lambda = p.at("lambda").get<double>();
-    if (p.has("tv_weight")) r.tvWeight = p.at("tv_weight").get<double>();
+    CUP_TRY(readOptional(raw, "rho", r.rho));
+    CUP_TRY(readOptional(raw, "lambda", r.lambda));
+    CUP_TRY(readOptional(raw, "tv_weight", r.tvWeight));
     if (s.analyze && !s.reconstruct) {
         // The model fit starts from the reconstruction route; without it there is no start.
         return Error::invalidParams("analyze", "false when reconstruct is false", true,
@@ -117,6 +160,8 @@ struct ShotPipeline::Outcome {
     Json timings = Json::object();
     double frameIntervalS = 0;
     Json deviceSettings = Json::object();
+    Clock::time_point deadline = Clock::time_point::max();  // the shot's timeout_s
+    double timeoutS = 0;
 };
 
 ShotPipeline::ShotPipeline(Lab& lab, Acquisition& acquisition, CalibrationStore& calibrations,
@@ -139,8 +184,20 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
     CUP_TRY(solverParams.set("tv_weight", r.tvWeight.value_or(0.05)));
     if (r.rho) CUP_TRY(solverParams.set("rho", *r.rho));
     if (r.lambda) CUP_TRY(solverParams.set("lambda", *r.lambda));
-    // The camera's noise model, as the fit uses it.
-    const core::ModelFitNoise noise{g.gainAduPerE, g.excessNoiseFactor, std::max(g.readNoiseE, 0.5)};
+    // The camera's noise model, as the fit uses it: measured (calibrate.gain) at this MCP gain,
+    // else the config's nominal values.
+    const auto gain = calibrations_.gainFor(acquisition_.operateSettings().mcpGain);
+    core::ModelFitNoise noise{g.gainAduPerE, g.excessNoiseFactor, g.readNoiseE};
+    if (gain) {
+        noise = gain->noise();
+    } else {
+        shot.warnings.push_back(calibrations_.gain()
+                                    ? "gain calibration stale (another MCP gain): nominal sensor "
+                                      "noise used (run calibrate.gain)"
+                                    : "no gain calibration: nominal sensor noise used (run "
+                                      "calibrate.gain)");
+    }
+    noise.readNoise = std::max(noise.readNoise, 0.5);
     // pnp-ffdnet only: the dimmer the shot, the stronger its learned prior (light_spring_prior.h).
     Json learnedPrior;
     if (r.algorithm == "pnp-ffdnet") {
@@ -161,6 +218,7 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
 
     core::SolveControl control;
     control.stop = job.stop;
+    control.deadline = shot.deadline;
     auto lastEvent = Clock::now() - std::chrono::seconds(1);
     control.progress = [&](const core::Progress& p) {
         Json data{{"shot_id", shot.shotId},
@@ -186,6 +244,10 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
                 {}};
         e.data["shot_id"] = shot.shotId;
         return e;
+    }
+    if (report->status == core::SolveStatus::kTimedOut) {
+        return timedOut("the reconstruction (iteration " + std::to_string(report->iterations) + ")",
+                        shot.timeoutS);
     }
     if (report->status == core::SolveStatus::kDiverged) {
         shot.warnings.push_back("the reconstruction diverged; its frames are not reliable");
@@ -221,8 +283,11 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
     float darkPeak = 0;
     if (shot.dark) darkPeak = *std::max_element(shot.dark->data(), shot.dark->data() + shot.dark->size());
     in.saturationAdu = 65535.0 - darkPeak - 1.0;
+    in.deadline = shot.deadline;
     auto analysis = core::analyzeShot(in);
     if (!analysis) return fail(std::move(analysis).error());
+    // The fit's solves stop at the deadline with whatever they reached: not a result to report.
+    if (Clock::now() > shot.deadline) return timedOut("the analysis", shot.timeoutS);
     shot.timings["analyze"] = msSince(start);
     const core::ShotAnalysis& a = *analysis;
     Json parameters = Json::object();
@@ -270,6 +335,8 @@ Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) 
         return ok();
     };
     Outcome shot;
+    shot.deadline = deadline;
+    shot.timeoutS = params.timeoutS;
     shot.shotId = store_ ? store_->newShotId() : "unsaved-" + job.id;
     shot.time = isoTimeNow();
     shot.label = params.label;
@@ -364,46 +431,20 @@ Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) 
     if (!calibrations_.psf()) {
         shot.warnings.push_back("no PSF calibration: the fit starts from a nominal blur (run calibrate.psf)");
     }
-    CUP_TRY(check("the reconstruction"));
+    if (auto inTime = check("the reconstruction"); !inTime) {
+        return keepMeasurement(shot, params, std::move(inTime).error(), job);
+    }
 
-    CUP_TRY(reconstructAndAnalyze(shot, params, job));
-    CUP_TRY(check("saving"));
+    if (auto processed = reconstructAndAnalyze(shot, params, job); !processed) {
+        return keepMeasurement(shot, params, std::move(processed).error(), job);
+    }
 
     // Summary, then the file (whose path goes into the summary).
-    Json analysis = shot.analysis;
-    if (analysis.is_null() && !shot.warnings.empty()) analysis = {{"warnings", shot.warnings}};
-    Json summary{{"shot_id", shot.shotId},
-                 {"time", shot.time},
-                 {"label", shot.label},
-                 {"delay_fs", shot.delayFs ? Json(*shot.delayFs) : Json(nullptr)},
-                 {"stage_position_um", shot.stagePositionUm ? Json(*shot.stagePositionUm) : Json(nullptr)},
-                 {"source", shot.source.toJson()},
-                 {"raw", rawStats(shot.raw)},
-                 {"reconstruction", shot.reconstruction},
-                 {"analysis", analysis},
-                 {"file", nullptr},
-                 {"job_id", job.id},
-                 {"timings_ms", shot.timings}};
+    Json summary = summaryOf(shot, job);
     t = Clock::now();
     if (params.save && store_) {
         bus_.publish("shot.progress", {{"shot_id", shot.shotId}, {"job_id", job.id}, {"stage", "save"}});
-        ShotRecord record;
-        record.shotId = shot.shotId;
-        record.summary = summary;
-        record.raw = shot.raw;
-        record.mask = shot.nominalMask;
-        record.maskHeight = g.height;
-        record.maskWidth = g.width;
-        if (shot.calibratedMask) record.calibratedMask = shot.maskUsed;
-        record.dark = shot.dark;
-        record.cube = shot.cube;
-        record.timesPs = shot.timesPs;
-        record.anglesDeg = shot.anglesDeg;
-        record.deviceSettings = shot.deviceSettings;
-        record.reconstruction = params.reconstruction.toJson();
-        record.effectiveConfig = config_.effective;
-        record.softwareVersion = kVersion;
-        auto path = store_->save(std::move(record));
+        auto path = store_->save(recordOf(shot, summary, params));
         if (!path) {
             Error e = std::move(path).error();
             e.message = "shot " + shot.shotId + " was measured but could not be saved: " + e.message +
@@ -415,7 +456,7 @@ Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) 
             // holds scalars only (core/error.h has no JSON).
             summary["timings_ms"]["save"] = msSince(t);
             summary["timings_ms"]["total"] = msSince(begun);
-            e.data["summary"] = summary.dump();
+            e.data["summary"] = proto::toText(summary);
             return fail(std::move(e));
         }
         summary["file"] = path->string();
@@ -430,6 +471,70 @@ Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) 
     return summary;
 }
 
+Json ShotPipeline::summaryOf(const Outcome& shot, const JobContext& job) const {
+    Json analysis = shot.analysis;
+    if (analysis.is_null() && !shot.warnings.empty()) analysis = {{"warnings", shot.warnings}};
+    return {{"shot_id", shot.shotId},
+            {"time", shot.time},
+            {"label", shot.label},
+            {"delay_fs", shot.delayFs ? Json(*shot.delayFs) : Json(nullptr)},
+            {"stage_position_um", shot.stagePositionUm ? Json(*shot.stagePositionUm) : Json(nullptr)},
+            {"source", shot.source.toJson()},
+            {"raw", rawStats(shot.raw)},
+            {"reconstruction", shot.reconstruction},
+            {"analysis", analysis},
+            {"file", nullptr},
+            {"job_id", job.id},
+            {"timings_ms", shot.timings}};
+}
+
+ShotRecord ShotPipeline::recordOf(const Outcome& shot, const Json& summary, const ShotParams& params) const {
+    const CupGeometry& g = lab_.geometry();
+    ShotRecord record;
+    record.shotId = shot.shotId;
+    record.summary = summary;
+    record.raw = shot.raw;
+    record.mask = shot.nominalMask;
+    record.maskHeight = g.height;
+    record.maskWidth = g.width;
+    if (shot.calibratedMask) record.calibratedMask = shot.maskUsed;
+    record.dark = shot.dark;
+    record.cube = shot.cube;
+    record.timesPs = shot.timesPs;
+    record.anglesDeg = shot.anglesDeg;
+    record.deviceSettings = shot.deviceSettings;
+    record.reconstruction = params.reconstruction.toJson();
+    record.effectiveConfig = config_.effective;
+    record.softwareVersion = kVersion;
+    return record;
+}
+
+Expected<Json> ShotPipeline::keepMeasurement(Outcome& shot, const ShotParams& params, Error why,
+                                             JobContext& job) {
+    // A timed-out shot has its raw frame: that is the measurement, and the instruments' time
+    // spent on it. It is saved without a reconstruction, so that recon.run can finish it later
+    // (with a longer timeout_s or fewer iterations). A cancelled shot is not kept: the operator
+    // asked for it to end.
+    why.data["shot_id"] = shot.shotId;
+    if (why.code != ErrorCode::kTimeout || !params.save || store_ == nullptr) return why;
+    // Whatever the reconstruction reached is dropped: the file says "raw frame only".
+    shot.reconstruction = nullptr;
+    shot.analysis = nullptr;
+    shot.cube.reset();
+    shot.timesPs.clear();
+    shot.anglesDeg.clear();
+    shot.warnings.push_back(why.message + "; the raw frame is saved: recon.run finishes the shot");
+    auto path = store_->save(recordOf(shot, summaryOf(shot, job), params));
+    if (!path) {
+        why.message += "; saving its raw frame failed too: " + path.error().message;
+        return why;
+    }
+    why.data["file"] = path->string();
+    why.message += "; the raw frame is saved as shot " + shot.shotId + " (" + path->string() +
+                   "): recon.run with that shot_id finishes it";
+    return why;
+}
+
 Expected<Json> ShotPipeline::reconstructStored(const std::string& shotId, const ShotParams& params,
                                                JobContext& job) {
     if (store_ == nullptr) return Error::notFound("shot", "this daemon stores no shots");
@@ -437,17 +542,21 @@ Expected<Json> ShotPipeline::reconstructStored(const std::string& shotId, const 
     if (!stored) return fail(std::move(stored).error());
     const auto begun = Clock::now();
     Outcome shot;
+    shot.deadline = begun + std::chrono::duration_cast<Clock::duration>(
+                                std::chrono::duration<double>(params.timeoutS));
+    shot.timeoutS = params.timeoutS;
     shot.shotId = shotId;
     shot.time = isoTimeNow();
     shot.label = params.label;
+    // Read back from disk: every member through the checked accessors (a shot taken with
+    // reconstruct false has a null "reconstruction", an old or edited file may lack anything).
     const Json& old = stored->summary;
-    shot.delayFs = old.contains("delay_fs") && old["delay_fs"].is_number()
-                       ? std::optional<double>(old["delay_fs"].get<double>())
-                       : std::nullopt;
+    shot.delayFs = proto::numberAt(old, "delay_fs");
     // The source the shot was taken with, not the one configured now.
     Json storedSource = Json::object();
+    const Json& oldSource = proto::objectAt(old, "source");
     for (const char* key : {"l1", "l2", "tau_ps", "tau0_fs", "wavelength_nm"}) {
-        if (old.contains("source") && old["source"].contains(key)) storedSource[key] = old["source"][key];
+        if (const Json* v = proto::member(oldSource, key)) storedSource[key] = *v;
     }
     auto source = updateSource(lab_.source(), storedSource, "source");
     if (!source) return fail(std::move(source).error());
@@ -466,13 +575,23 @@ Expected<Json> ShotPipeline::reconstructStored(const std::string& shotId, const 
                        : core::subtractDark(shot.raw, core::Image(shot.raw.height, shot.raw.width));
     if (!m) return fail(std::move(m).error());
     shot.measurement = std::move(*m);
-    const double frameIntervalPs = old.value("reconstruction", Json::object()).value("frame_interval_ps", units::secondsToPs(lab_.frameInterval()));
+    // The frame interval the shot was taken with when its summary says (a reconstructed
+    // shot's does); a raw-only shot was taken with the lab's present time axis.
+    const double frameIntervalPs =
+        proto::numberAt(proto::objectAt(old, "reconstruction"), "frame_interval_ps")
+            .value_or(units::secondsToPs(lab_.frameInterval()));
+    if (!(frameIntervalPs > 0) || !std::isfinite(frameIntervalPs)) {
+        return Error::invalidParams("reconstruction.frame_interval_ps", "a positive number of ps",
+                                    frameIntervalPs,
+                                    "shot " + shotId + "'s stored summary has an unusable frame "
+                                    "interval; its file may be damaged");
+    }
     shot.frameIntervalS = units::psToSeconds(frameIntervalPs);
     CUP_TRY(reconstructAndAnalyze(shot, params, job));
     Json summary{{"shot_id", shotId},
                  {"time", shot.time},
                  {"label", shot.label},
-                 {"source_shot_file", old.value("file", Json(nullptr))},
+                 {"source_shot_file", proto::valueAt(old, "file")},
                  {"delay_fs", shot.delayFs ? Json(*shot.delayFs) : Json(nullptr)},
                  {"source", shot.source.toJson()},
                  {"raw", rawStats(shot.raw)},

@@ -64,6 +64,12 @@ public:
 private:
     struct Outcome;
     Status reconstructAndAnalyze(Outcome& shot, const ShotParams& params, JobContext& job);
+    // A shot that failed after its readout: on a timeout its raw frame and calibrations are
+    // saved; the error carries data.shot_id (and data.file when saved).
+    Expected<Json> keepMeasurement(Outcome& shot, const ShotParams& params, Error why, JobContext& job);
+    // What shot.done carries and the shot file stores, built in one place for every path.
+    Json summaryOf(const Outcome& shot, const JobContext& job) const;
+    ShotRecord recordOf(const Outcome& shot, const Json& summary, const ShotParams& params) const;
 
     Lab& lab_;
     Acquisition& acquisition_;

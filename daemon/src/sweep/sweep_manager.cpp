@@ -9,6 +9,7 @@
 
 #include <cup/core/sweep_fit.h>
 #include <cup/core/units.h>
+#include <cup/proto/json_read.h>
 #include <cup/proto/jsonrpc.h>
 
 #include "../pictures/sweep_plot.h"
@@ -166,7 +167,7 @@ Status SweepManager::checkDisk(const SweepRecord& record) const {
     const double free = static_cast<double>(fs.f_bavail) * static_cast<double>(fs.f_frsize);
     const std::size_t left = record.plan.delaysFs.size() - record.points.size();
     const double shots = static_cast<double>(left) * record.plan.shotsPerPoint;
-    const double per = static_cast<double>(estimatedShotBytes(record.shotParams.value("reconstruct", true)));
+    const double per = static_cast<double>(estimatedShotBytes(proto::booleanAt(record.shotParams, "reconstruct").value_or(true)));
     const double needed = shots * per;
     const double reserve = static_cast<double>(settings_.diskReserveBytes);
     if (needed + reserve <= free) return ok();
@@ -332,7 +333,7 @@ Json SweepManager::list(std::size_t limit) const {
                        {"done_points", r.points.size()},
                        {"ok_points", r.okPoints()},
                        {"total_points", r.plan.delaysFs.size()},
-                       {"time_zero_fs", r.fit.is_object() ? r.fit["time_zero_fs"] : Json(nullptr)},
+                       {"time_zero_fs", proto::valueAt(r.fit, "time_zero_fs")},
                        {"file", (settings_.dir / sweepFileName(r.id)).string()}});
     }
     return out;
@@ -383,6 +384,11 @@ void SweepManager::request(const std::string& id, SweepRequest request, Reply re
                 reply(Error{ErrorCode::kInvalidState, "the daemon is shutting down; resume after it restarts", {}});
                 return;
             }
+            if (auto shot = storedShotParams(entry->record); !shot) {
+                lock.unlock();
+                reply(fail(std::move(shot).error()));
+                return;
+            }
             if (auto disk = checkDisk(entry->record); !disk) {
                 lock.unlock();
                 reply(fail(std::move(disk).error()));
@@ -418,6 +424,22 @@ void SweepManager::request(const std::string& id, SweepRequest request, Reply re
             return;
         }
     }
+}
+
+Expected<ShotParams> SweepManager::storedShotParams(const SweepRecord& record) const {
+    // The record's shot params come back from disk, where anyone may have edited them.
+    auto params = readShotParams(proto::Params(record.shotParams), settings_.maxIterations);
+    if (params) return params;
+    Error e = std::move(params).error();
+    if (auto field = e.data.find("field"); field != e.data.end()) {
+        if (const auto* name = std::get_if<std::string>(&field->second)) {
+            field->second = "shot_params." + *name;
+        }
+    }
+    e.message = "sweep " + record.id + "'s record holds shot params that cannot be used (" +
+                e.message + "); its file " + (settings_.dir / sweepFileName(record.id)).string() +
+                " was changed or damaged: fix that field or start a new sweep";
+    return e;
 }
 
 void SweepManager::shutdown() {
@@ -457,7 +479,10 @@ SweepManager::PointOutcome SweepManager::measurePoint(const std::string& id, std
         source = sourceOf(r.source);
         frameIntervalPs = r.frameIntervalPs;
     }
-    auto params = readShotParams(proto::Params(shotJson), settings_.maxIterations);
+    SweepRecord forParams;
+    forParams.id = id;
+    forParams.shotParams = shotJson;
+    auto params = storedShotParams(forParams);
     if (!params) {
         out.kind = PointOutcome::Kind::kFailed;
         out.error = std::move(params).error();

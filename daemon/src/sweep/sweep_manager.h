@@ -35,6 +35,7 @@
 
 namespace cup::daemon {
 class ShotPipeline;
+struct ShotParams;
 }
 
 namespace cup::daemon::sweep {
@@ -90,6 +91,8 @@ private:
 
     Json describe(const Entry& entry) const;  // with mutex_ held
     Status checkDisk(const SweepRecord& record) const;
+    // The record's shot params as a shot takes them; −32602 naming shot_params.<field>.
+    Expected<ShotParams> storedShotParams(const SweepRecord& record) const;
     Expected<std::string> submitRun(const std::string& id);
     Expected<Json> run(const std::string& id, const std::shared_ptr<std::stop_source>& cancel,
                        JobContext& job);

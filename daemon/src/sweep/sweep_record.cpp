@@ -4,6 +4,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <cup/proto/jsonrpc.h>
+
 #include "../storage/atomic_file.h"
 
 namespace cup::daemon::sweep {
@@ -139,7 +141,7 @@ Expected<SweepRecord> recordFromJson(const Json& j, const std::string& where) {
 }
 
 Status saveRecord(const std::filesystem::path& dir, const SweepRecord& record) {
-    const std::string text = toJson(record).dump(1) + "\n";
+    const std::string text = proto::toText(toJson(record), 1) + "\n";
     const auto* bytes = reinterpret_cast<const std::uint8_t*>(text.data());
     return storage::writeFileAtomically(dir / sweepFileName(record.id), {bytes, text.size()}, true);
 }

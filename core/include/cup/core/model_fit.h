@@ -25,6 +25,7 @@
 #include <cup/core/expected.h>
 #include <cup/core/lightspring.h>
 
+#include <chrono>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -71,6 +72,8 @@ struct ModelFitOptions {
     // > 0: pixels at or above this (dark-subtracted ADU) are saturated and left out.
     double saturationAdu = 0;
     bool predictMeasurement = true;  // fill ModelFitResult::model
+    // A shot's timeout_s: each Ceres solve stops when it passes (the caller checks it after).
+    std::optional<std::chrono::steady_clock::time_point> deadline;
 };
 
 struct ModelFitInput {

@@ -6,6 +6,7 @@
 // Used by the daemon's shot pipeline and by cup-bench lightspring. Pure computation; reentrant
 // (the fit uses up to `fitThreads` threads inside and starts none that outlive the call).
 
+#include <chrono>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,6 +33,7 @@ struct ShotAnalysisInput {
     double saturationAdu = 0;          // 0: none
     bool fit = true;                   // false: reconstruction route only
     int fitThreads = 2;
+    std::optional<std::chrono::steady_clock::time_point> deadline;  // bounds the fit's solves
 };
 
 struct ShotAnalysis {

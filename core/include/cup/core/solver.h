@@ -4,7 +4,9 @@
 // converging is a status in the report, not an error (as Eigen's solvers do). A Solver instance
 // is thread-bound: it owns its denoiser's scratch memory.
 
+#include <chrono>
 #include <functional>
+#include <optional>
 #include <map>
 #include <memory>
 #include <stop_token>
@@ -64,7 +66,8 @@ struct SolverParams {
     double strengthAt(int iteration) const;
 };
 
-enum class SolveStatus { kCompleted, kCancelled, kDiverged };
+// kTimedOut: the control's deadline passed; like kCancelled, the estimate is the last one.
+enum class SolveStatus { kCompleted, kCancelled, kDiverged, kTimedOut };
 const char* toString(SolveStatus status);
 
 struct SolveReport {
@@ -87,6 +90,16 @@ struct Progress {
 struct SolveControl {
     std::stop_token stop;                          // checked once per iteration
     std::function<void(const Progress&)> progress;  // called once per iteration, may be empty
+    // Checked once per iteration too: a shot's timeout_s bounds its reconstruction, not only
+    // the stages around it.
+    std::optional<std::chrono::steady_clock::time_point> deadline;
+
+    // Why the solve must end now (kCancelled, kTimedOut), or nullopt to go on.
+    std::optional<SolveStatus> interruption() const {
+        if (stop.stop_requested()) return SolveStatus::kCancelled;
+        if (deadline && std::chrono::steady_clock::now() >= *deadline) return SolveStatus::kTimedOut;
+        return std::nullopt;
+    }
 };
 
 class Solver {

@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <memory>
 #include <mutex>
+#include <shared_mutex>
 #include <thread>
 
 #include <cup/daemon/access.h>
@@ -22,11 +23,16 @@ namespace cup::daemon {
 
 class Acquisition;
 class ShotPipeline;
+class ReadPool;
+class CoalescedReads;
 namespace sweep {
 class SweepManager;
 }
 namespace pictures {
 class PictureService;
+}
+namespace storage {
+class DataDirLock;
 }
 
 inline constexpr const char* kVersion = "0.1.0";
@@ -60,10 +66,16 @@ private:
     void registerSweepMethods();
 
     Json statusSnapshot() const;
+    Expected<Json> shotData(const proto::Params& params);  // shot.data, on a reader
     // Runs `work` as a job; with `wait` the reply comes when it ends, else {job_id} now.
     Expected<Json> runJob(CallContext& ctx, std::string kind, Json params, bool wait, JobWork work,
                           std::function<void(const Expected<Json>&)> after = {});
     void heartbeat();
+    // Answers on a reader thread (reads of the disk): the io thread does not wait; −32008 at
+    // once when the readers' queue is full.
+    Expected<Json> readLater(CallContext& ctx, std::function<Expected<Json>()> work);
+    // The same for a read of an instrument, with one such read in flight per `key`.
+    Expected<Json> readInstrument(CallContext& ctx, std::string key, std::function<Expected<Json>()> work);
 
     DaemonConfig config_;
     EventBus bus_;
@@ -71,6 +83,7 @@ private:
     DaemonMethods methods_;
     TokenCheck token_;
     LoginLimiter logins_;
+    std::unique_ptr<storage::DataDirLock> dataDirLock_;  // first taken, last let go
     std::unique_ptr<Lab> lab_;
     CalibrationStore calibrations_;
     std::unique_ptr<ShotStore> store_;
@@ -79,7 +92,13 @@ private:
     std::unique_ptr<ShotPipeline> pipeline_;
     std::unique_ptr<JobRunner> jobs_;
     std::unique_ptr<sweep::SweepManager> sweeps_;
+    std::unique_ptr<ReadPool> readers_;
+    std::unique_ptr<CoalescedReads> instrumentReads_;
     std::unique_ptr<Server> server_;
+    // Subscriptions' wake-ups come from any thread (the job runner, the lab monitor) and may
+    // arrive while stop() tears the server down: they take this shared, stop() exclusively.
+    std::shared_mutex serverMutex_;
+    void wakeSubscriber(const std::shared_ptr<Session>& session);
     std::thread heartbeat_;
     std::mutex heartbeatMutex_;
     std::condition_variable heartbeatCv_;

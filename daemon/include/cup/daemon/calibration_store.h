@@ -1,9 +1,10 @@
 #pragma once
-// The calibrations in force (calibrate.dark / .psf / .mask, API.md; PHYSICS.md): the dark
-// frame subtracted from every shot, the sensor PSF, and the measured mask (Focus-mode image
-// deconvolved by the PSF) that reconstructions and fits use instead of the nominal one. Each
-// knows what it was taken with, so that calibration.get can say when it is stale: the mask
-// once the DMD shows another pattern, the dark once the sensor geometry changed.
+// The calibrations in force (calibrate.dark / .psf / .mask / .gain, API.md; PHYSICS.md): the
+// dark frame subtracted from every shot, the sensor PSF, the measured mask (Focus-mode image
+// deconvolved by the PSF) that reconstructions and fits use instead of the nominal one, and
+// the sensor's noise from photon transfer. Each knows what it was taken with, so that
+// calibration.get can say when it is stale: the mask once the DMD shows another pattern, the
+// dark once the sensor geometry changed, the gain once the MCP gain changed.
 // Thread-safe (one mutex; values are copied out).
 
 #include <cstdint>
@@ -15,6 +16,8 @@
 
 #include <cup/core/calibration.h>
 #include <cup/core/cube.h>
+#include <cup/core/model_fit.h>
+#include <cup/core/photon_transfer.h>
 
 namespace cup::daemon {
 
@@ -45,9 +48,28 @@ struct MaskCalibrationRecord {
     std::vector<std::string> warnings;
 };
 
+// Photon transfer (calibrate.gain): the sensor noise the fit weighs the frame by. Good only
+// for the MCP gain it was taken at (the MCP multiplies the signal and its noise).
+struct GainCalibration {
+    core::PhotonTransfer transfer;
+    std::string time;
+    std::vector<double> levels;  // lamp levels, photoelectrons per pixel
+    std::size_t framesPerLevel = 0;
+    int mcpGain = 0;
+
+    core::ModelFitNoise noise() const;
+};
+
 class CalibrationStore {
 public:
     void setDark(DarkCalibration dark);
+    void setGain(GainCalibration gain);
+    std::optional<GainCalibration> gain() const;
+    // The gain calibration if it was taken at this MCP gain, else none.
+    std::optional<GainCalibration> gainFor(int mcpGain) const;
+    // calibration.get's `gain` entry (null when none was taken), stale against this MCP gain.
+    Json describeGain(int mcpGain) const;
+
     void setPsf(PsfCalibration psf);
     void setMask(MaskCalibrationRecord mask);
     std::optional<DarkCalibration> dark() const;
@@ -68,6 +90,7 @@ private:
     std::optional<DarkCalibration> dark_;
     std::optional<PsfCalibration> psf_;
     std::optional<MaskCalibrationRecord> mask_;
+    std::optional<GainCalibration> gain_;
 };
 
 }  // namespace cup::daemon

@@ -22,6 +22,7 @@ struct DaemonConfig {
     std::string logLevel = "info";
     std::vector<std::string> trusted = {"127.0.0.0/8", "::1/128"};
     std::string tokenFile;  // empty: auth.login always fails
+    std::string unixRole = "operator";  // access.unix_role: "operator" or "admin"
     bool queueJobs = false;
     std::size_t maxQueue = 4;
     std::size_t lineLimitBytes = 16u * 1024u * 1024u;
@@ -32,6 +33,12 @@ struct DaemonConfig {
     // limits.disk_reserve_bytes: what a sweep must leave free on the data dir's file system, so
     // that a long sweep cannot fill the disk the system (and the daemon's own log) live on.
     std::uint64_t diskReserveBytes = 512ull * 1024 * 1024;
+    std::size_t maxBatch = 100;            // limits.max_batch: elements of one JSON-RPC batch
+    std::size_t maxSubscriptions = 64;     // limits.max_subscriptions: topics per connection
+    std::size_t jobHistoryBytes = 8u << 20;  // limits.job_history_bytes: ended jobs kept for jobs.get
+    std::size_t maxConnections = 64;                 // limits.max_connections
+    std::chrono::milliseconds lineTimeout{30000};    // limits.line_timeout_ms: a partial line
+    std::chrono::milliseconds idleTimeout{300000};   // limits.idle_timeout_ms: observers; 0 never
     bool calibrateAtStart = true;  // sim.calibrate_at_start: the simulated lab only
     std::chrono::milliseconds heartbeatInterval{5000};  // limits.heartbeat_ms
     nlohmann::json sim;      // the simulated lab, when present (null otherwise)

@@ -53,9 +53,18 @@ private:
     std::optional<Holder> holder_;
 };
 
+// What one line may ask for, whoever sends it (an observer that never logs in included).
+struct DispatchLimits {
+    std::size_t maxBatch = 100;  // elements of one batch; more: −32600 for the whole batch
+    // A batch's replies are one line: while they are built they count against the bytes a
+    // connection may have waiting, so a batch of large answers cannot grow without bound.
+    std::size_t maxBatchReplyBytes = 64u << 20;
+};
+
 class Dispatcher {
 public:
-    Dispatcher(const DaemonMethods& methods, AdvisoryLock& lock) : methods_(methods), lock_(lock) {}
+    Dispatcher(const DaemonMethods& methods, AdvisoryLock& lock, DispatchLimits limits = {})
+        : methods_(methods), lock_(lock), limits_(limits) {}
 
     // Answers through session->send: one line per response (a batch's responses as one array).
     void handleLine(const std::string& line, const std::shared_ptr<Session>& session);
@@ -67,6 +76,7 @@ private:
 
     const DaemonMethods& methods_;
     AdvisoryLock& lock_;
+    DispatchLimits limits_;
 };
 
 }  // namespace cup::daemon

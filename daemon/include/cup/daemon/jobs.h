@@ -48,7 +48,9 @@ struct JobRequest {
 
 class JobRunner {
 public:
-    JobRunner(bool queue, std::size_t maxQueue);
+    // `historyBytes`: what the ended jobs kept for jobs.get may hold (their params, results and
+    // errors as JSON text), besides the count kKept; the oldest go first.
+    JobRunner(bool queue, std::size_t maxQueue, std::size_t historyBytes = 8u << 20);
     ~JobRunner();  // shutdown()
     JobRunner(const JobRunner&) = delete;
     JobRunner& operator=(const JobRunner&) = delete;
@@ -80,13 +82,23 @@ private:
         JobWork work;
         JobDone done;
         bool othersWait = false;
+        std::size_t bytes = 0;  // of params, result and error as text, once ended
     };
     Json describe(const Job& job) const;  // with mutex_ held
     void run();
+    // The job's work, with anything it throws turned into its failure (−32603, data.job_id).
+    static Expected<Json> runGuarded(Job& job, JobContext& context);
+    // Its completion handler, with anything it throws logged.
+    static void notifyGuarded(const std::string& id, const std::string& kind, const JobDone& done,
+                              const Expected<Json>& outcome);
+    static Error thrown(const std::string& id, const std::string& kind, const std::string& what);
     void remember(const std::shared_ptr<Job>& job);  // with mutex_ held
 
+    void forget();  // with mutex_ held: ended jobs beyond kKept or historyBytes_
     const bool queue_;
     const std::size_t maxQueue_;
+    const std::size_t historyBytes_;
+    std::size_t keptBytes_ = 0;
     mutable std::mutex mutex_;
     std::condition_variable wake_;
     std::deque<std::shared_ptr<Job>> pending_;

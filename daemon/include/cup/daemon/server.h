@@ -4,6 +4,7 @@
 // dispatched on the io thread (quick calls answer at once; slow ones defer to the job runner).
 // start/stop from the owning thread; everything else runs on the io thread.
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -13,6 +14,7 @@
 #include <cup/daemon/access.h>
 #include <cup/daemon/dispatcher.h>
 #include <cup/daemon/event_bus.h>
+#include <cup/proto/method_table.h>
 
 namespace cup::daemon {
 
@@ -25,7 +27,15 @@ struct ServerOptions {
     std::size_t eventQueue = 1024;            // events buffered per subscriber
     std::size_t outgoingLimit = 64u << 20;    // bytes queued to a client that does not read
     std::size_t socketSendBuffer = 0;         // SO_SNDBUF of TCP clients; 0: the kernel's autotuning
+    std::size_t maxBatch = 100;               // elements of one JSON-RPC batch (limits.max_batch)
     NetworkList trusted;                      // TCP peers that are operators without login
+    proto::Role unixRole = proto::Role::kOperator;  // every Unix-socket peer's role
+    // Connections beyond this many (TCP and Unix together) get one error line and are closed.
+    std::size_t maxConnections = 64;
+    // A line begun but not ended within this long closes its connection, whoever sent it.
+    std::chrono::milliseconds lineTimeout{30000};
+    // An observer that sends no request for this long is closed; 0: never.
+    std::chrono::milliseconds idleTimeout{300000};
 };
 
 class Server {

@@ -50,6 +50,11 @@ Json errorObject(const Error& error);
 // cup::Error's detail as a JSON object.
 Json toJson(const ErrorData& data);
 
+// The one way a JSON value becomes text on the wire or on disk. A string that holds bytes that
+// are not UTF-8 (an instrument's reply, a path) is written with U+FFFD in their place: the
+// default dump() throws there, which once ended the thread that was answering.
+std::string toText(const Json& value, int indent = -1);
+
 // A server → client notification (no id).
 Json makeNotification(const std::string& method, Json params);
 

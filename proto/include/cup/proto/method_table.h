@@ -99,7 +99,11 @@ Json methodSummaries(const std::vector<const MethodSpec*>& methods);
 namespace schema {
 Json number(std::optional<double> minimum = std::nullopt, std::optional<double> maximum = std::nullopt);
 Json integer(std::optional<double> minimum = std::nullopt, std::optional<double> maximum = std::nullopt);
-Json string();
+// Every string of the API has a documented maximum length (rpc.discover shows it): free text
+// from a peer who never logs in must not grow the daemon's memory or files without bound.
+inline constexpr std::size_t kMaxTextLength = 256;  // labels, owners: free text
+inline constexpr std::size_t kMaxIdLength = 64;     // shot, sweep and job ids; topics
+Json string(std::size_t maxLength = kMaxTextLength);
 Json boolean();
 Json oneOf(const std::vector<std::string>& choices);
 Json arrayOf(Json items, std::optional<std::size_t> maxItems = std::nullopt);

@@ -1,0 +1,1 @@
+"""The pieces of scripts/soak (issue 16)."""
