@@ -178,12 +178,14 @@ void App::stop() {
     // it is left interrupted, to be resumed after the restart.
     if (sweeps_) sweeps_->shutdown();
     if (jobs_) jobs_->shutdown();
+    // The readers answer through the io thread's executor: they finish (and answer what was
+    // queued) while the server still runs; later reads are refused at once.
+    if (readers_) readers_->shutdown();
     {
         std::unique_lock serverLock(serverMutex_);
         if (server_) server_->stop();
         server_.reset();
     }
-    if (readers_) readers_->shutdown();  // before what they read (the lab, the stores) goes
     jobs_.reset();
     sweeps_.reset();
     pipeline_.reset();
