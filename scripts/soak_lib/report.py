@@ -60,7 +60,7 @@ def check_files(data_dir, listed, results, kill, ledger):
     return out
 
 
-def judge_series(lab, ledger):
+def judge_series(lab, ledger, advisory=False):
     d = lab.daemons[-1]
     born = d.started - lab.t0
     series = [(s[0], s[3], s[4]) for s in lab.samples if s[1] == d.gen and s[0] - born >= WARMUP_S]
@@ -73,16 +73,24 @@ def judge_series(lab, ledger):
     verdict = (f"cupd {d.gen}, {len(series)} samples after {WARMUP_S} s: median RSS of the first "
                f"third {rss0 / 1024:.1f} MiB, last third {rss1 / 1024:.1f} MiB ({(rss1 / rss0 - 1) * 100:+.1f} %, "
                f"limit +{RSS_GROWTH * 100:.0f} %); fds {fd0:.0f} -> {fd1:.0f} (limit +{FD_GROWTH})")
+    grew = []
     if rss1 > rss0 * (1 + RSS_GROWTH):
-        ledger.violation("resources", "RSS grew: " + verdict)
+        grew.append("RSS grew: " + verdict)
     if fd1 > fd0 + FD_GROWTH:
-        ledger.violation("resources", "open fds grew: " + verdict)
-    return verdict
+        grew.append("open fds grew: " + verdict)
+    for finding in grew:
+        if advisory:
+            # A 3-minute run ends while the restarted cupd is still warming up (its RSS levels
+            # off about 60 s in): the same build measured +23 % and +31 %. Longer runs judge.
+            print(f"soak: advisory (--advisory-resources): {finding}")
+        else:
+            ledger.violation("resources", finding)
+    return verdict + (" [advisory]" if advisory else "")
 
 
 def finish(args, lab, ledger, results, kill, listed, stop, work):
     files = check_files(lab.data_dir, listed, results, kill, ledger)
-    flat = judge_series(lab, ledger)
+    flat = judge_series(lab, ledger, advisory=args.advisory_resources)
 
     totals = collections.Counter()
     for tally in ledger.tally.values():
