@@ -76,7 +76,9 @@ protected:
     }
 };
 
-TEST_F(Responsiveness, ReadsAreAnsweredWhileTheCameraHangs) {
+// `Slow`: Release only. Under ASan the 600 reads themselves take longer than the 10 s hang
+// (532 of 600 in 9 s, measured), which says nothing about waiting.
+TEST_F(Responsiveness, SlowReadsAreAnsweredWhileTheCameraHangs) {
     const std::string shotId = someShotId();
     ASSERT_FALSE(shotId.empty());
     auto obs = observer();
@@ -111,6 +113,7 @@ TEST_F(Responsiveness, ReadsAreAnsweredWhileTheCameraHangs) {
     ASSERT_TRUE(client_.call("sim.clear_faults"));
 }
 
+// `Slow` too: 600 reads beside a 1024-frame calibration, Release only.
 TEST_F(Responsiveness, SlowReadsAreAnsweredDuringALongCalibration) {
     const std::string shotId = someShotId();
     ASSERT_FALSE(shotId.empty());
