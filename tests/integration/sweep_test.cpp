@@ -26,7 +26,9 @@ using Clock = std::chrono::steady_clock;
 const Json kQuick{{"reconstruct", false}, {"analyze", false}};
 // Shots whose reconstruction runs long enough (≈ 2 s here, 15 ms an iteration) to be caught in
 // the middle by a poll every 20 ms; a cancel ends it within one iteration.
-const Json kLong{{"iterations", 150}, {"analyze", false}};
+// timeout_s is a deadline inside the solver: under ASan 150 iterations can pass the default
+// 120 s, and these shots are long on purpose.
+const Json kLong{{"iterations", 150}, {"analyze", false}, {"timeout_s", 3600}};
 
 Json with(Json base, const Json& extra) {
     base.merge_patch(extra);
