@@ -384,7 +384,7 @@ void SweepManager::request(const std::string& id, SweepRequest request, Reply re
                 reply(Error{ErrorCode::kInvalidState, "the daemon is shutting down; resume after it restarts", {}});
                 return;
             }
-            if (auto shot = storedShotParams(entry->record); !shot) {
+            if (auto shot = storedShotParams(id, entry->record.shotParams); !shot) {
                 lock.unlock();
                 reply(fail(std::move(shot).error()));
                 return;
@@ -426,9 +426,9 @@ void SweepManager::request(const std::string& id, SweepRequest request, Reply re
     }
 }
 
-Expected<ShotParams> SweepManager::storedShotParams(const SweepRecord& record) const {
+Expected<ShotParams> SweepManager::storedShotParams(const std::string& id, const Json& shotParams) const {
     // The record's shot params come back from disk, where anyone may have edited them.
-    auto params = readShotParams(proto::Params(record.shotParams), settings_.maxIterations);
+    auto params = readShotParams(proto::Params(shotParams), settings_.maxIterations);
     if (params) return params;
     Error e = std::move(params).error();
     if (auto field = e.data.find("field"); field != e.data.end()) {
@@ -436,8 +436,8 @@ Expected<ShotParams> SweepManager::storedShotParams(const SweepRecord& record) c
             field->second = "shot_params." + *name;
         }
     }
-    e.message = "sweep " + record.id + "'s record holds shot params that cannot be used (" +
-                e.message + "); its file " + (settings_.dir / sweepFileName(record.id)).string() +
+    e.message = "sweep " + id + "'s record holds shot params that cannot be used (" +
+                e.message + "); its file " + (settings_.dir / sweepFileName(id)).string() +
                 " was changed or damaged: fix that field or start a new sweep";
     return e;
 }
@@ -479,10 +479,7 @@ SweepManager::PointOutcome SweepManager::measurePoint(const std::string& id, std
         source = sourceOf(r.source);
         frameIntervalPs = r.frameIntervalPs;
     }
-    SweepRecord forParams;
-    forParams.id = id;
-    forParams.shotParams = shotJson;
-    auto params = storedShotParams(forParams);
+    auto params = storedShotParams(id, shotJson);
     if (!params) {
         out.kind = PointOutcome::Kind::kFailed;
         out.error = std::move(params).error();

@@ -92,7 +92,7 @@ private:
     Json describe(const Entry& entry) const;  // with mutex_ held
     Status checkDisk(const SweepRecord& record) const;
     // The record's shot params as a shot takes them; −32602 naming shot_params.<field>.
-    Expected<ShotParams> storedShotParams(const SweepRecord& record) const;
+    Expected<ShotParams> storedShotParams(const std::string& id, const Json& shotParams) const;
     Expected<std::string> submitRun(const std::string& id);
     Expected<Json> run(const std::string& id, const std::shared_ptr<std::stop_source>& cancel,
                        JobContext& job);
