@@ -5,6 +5,7 @@ add_library(cup_core STATIC
     src/cube.cpp
     src/mask.cpp
     src/lightspring.cpp
+    src/shot_processing.cpp
     src/cup_operator.cpp
     src/sci_operator.cpp
     src/tv_denoiser.cpp

@@ -27,6 +27,7 @@ add_library(cup_daemon STATIC
     src/shot/acquisition.cpp
     src/shot/calibration_store.cpp
     src/shot/shot_pipeline.cpp
+    src/shot/shot_result.cpp
     src/sweep/sweep_manager.cpp
     src/sweep/sweep_plan.cpp
     src/sweep/sweep_record.cpp

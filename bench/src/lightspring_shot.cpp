@@ -7,12 +7,11 @@
 #include <sys/resource.h>
 
 #include <cup/core/calibration.h>
-#include <cup/core/cup_operator.h>
-#include <cup/core/light_spring_prior.h>
 #include <cup/core/lightspring.h>
 #include <cup/core/mask.h>
 #include <cup/core/metrics.h>
 #include <cup/core/shot_analysis.h>
+#include <cup/core/shot_processing.h>
 #include <cup/core/solver.h>
 #include <cup/core/units.h>
 #include <cup/sim/world.h>
@@ -187,33 +186,43 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     auto measurement = core::subtractDark(*raw, calibration->dark);
     if (!measurement) return fail(std::move(measurement).error());
 
-    // Reconstruction with the calibrated mask.
-    auto op = core::CupOperator::create(calibration->mask,
-                                        {config.geometry.frames, 1, core::ShearAxis::kRows});
-    if (!op) return fail(std::move(op).error());
-    core::SolverParams params;
+    // The shot's processing, as the daemon runs it (core/shot_processing.h). The camera's noise
+    // model is the world's own here: this bench measures the fit, not the photon transfer.
+    const sim::WorldConfig& effective = world.config();
+    core::ShotProcessingInput in;
+    in.measurement = &*measurement;
+    in.calibrations.mask = &calibration->mask;
+    in.calibrations.noise = {effective.sensor.gainAduPerE, effective.sensor.excessNoiseFactor,
+                             effective.sensor.readNoiseE};
+    in.calibrations.psfSigmaPx = calibration->psfSigmaPx;
+    in.calibrations.darkPeakAdu = *std::max_element(calibration->dark.data(),
+                                                    calibration->dark.data() + calibration->dark.size());
+    in.source = source;
+    in.commandedDelay = units::fsToSeconds(o.delayFs);
+    in.frames = config.geometry.frames;
+    in.shearPixelsPerFrame = 1.0;
+    in.frameInterval = frameInterval;
+    in.fitThreads = o.fitThreads;
+    in.reconstruction.algorithm = o.algorithm;
+    core::SolverParams& params = in.reconstruction.params;
     CUP_TRY(params.set("iterations", o.iterations));
     CUP_TRY(params.set("tv_weight", o.tvWeight));
-    // The camera's noise model, as the fit uses it. The ideal world has no read noise; a floor
-    // keeps the empty pixels' weights finite.
-    const sim::WorldConfig& effective = world.config();
-    const core::ModelFitNoise noise{effective.sensor.gainAduPerE,
-                                    effective.sensor.excessNoiseFactor,
-                                    std::max(effective.sensor.readNoiseE, 0.5)};
-    auto relativeNoise = core::brightRelativeNoise(*measurement, noise);
-    if (!relativeNoise) return fail(std::move(relativeNoise).error());
-    out.relativeNoise = *relativeNoise;
-    out.sigmaScale = o.sigmaScale.value_or(core::lightSpringSigmaScale(*relativeNoise));
-    CUP_TRY(params.set("sigma_scale", out.sigmaScale));
     params.cycleViews = o.cycleViews;
     CUP_TRY(params.set("joint_tv", o.jointTv));
-    params.init = core::InitialEstimate::kNormalizedAdjoint;
-    auto solver = core::makeSolver(o.algorithm, params);
-    if (!solver) return fail(std::move(solver).error());
-    core::Cube cube;
-    auto report = (*solver)->solve(*op, *measurement, cube);
-    if (!report) return fail(std::move(report).error());
-    out.reconstructionSeconds = report->seconds;
+    in.reconstruction.sigmaScale = o.sigmaScale;
+    double cpuBefore = 0;
+    in.analysisBegins = [&cpuBefore] { cpuBefore = processCpuSeconds(); };
+    auto processed = core::processShot(in, {});
+    if (!processed) return fail(std::move(processed).error());
+    out.analysisCpuSeconds = processCpuSeconds() - cpuBefore;
+    if (!processed->reconstruction || !processed->analysis) {
+        return Error::internal("the shot's processing ended without a reconstruction and analysis");
+    }
+    const core::Cube& cube = processed->reconstruction->cube;
+    out.reconstructionSeconds = processed->reconstruction->report.seconds;
+    out.relativeNoise = processed->reconstruction->relativeNoise.value_or(std::nan(""));
+    out.sigmaScale = processed->reconstruction->sigmaScale.value_or(std::nan(""));
+    out.warnings.insert(out.warnings.end(), processed->warnings.begin(), processed->warnings.end());
 
     auto truthCube = world.sceneFrames(truth.shotIndex);
     if (truthCube) {
@@ -234,27 +243,7 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
         out.psnrDb = std::nan("");
     }
 
-    // Both routes, as the daemon runs them.
-    core::ShotAnalysisInput analysis;
-    analysis.measurement = &*measurement;
-    analysis.mask = &calibration->mask;
-    analysis.reconstruction = &cube;
-    analysis.source = source;
-    analysis.commandedDelay = units::fsToSeconds(o.delayFs);
-    analysis.frames = config.geometry.frames;
-    analysis.shearPixelsPerFrame = 1.0;
-    analysis.frameInterval = frameInterval;
-    analysis.noise = noise;
-    analysis.psfSigmaPx = calibration->psfSigmaPx;
-    const float darkPeak = *std::max_element(calibration->dark.data(),
-                                             calibration->dark.data() + calibration->dark.size());
-    analysis.saturationAdu = 65535.0 - darkPeak - 1.0;
-    analysis.fitThreads = o.fitThreads;
-    const double cpuBefore = processCpuSeconds();
-    auto analysed = core::analyzeShot(analysis);
-    out.analysisCpuSeconds = processCpuSeconds() - cpuBefore;
-    if (!analysed) return fail(std::move(analysed).error());
-    const core::ShotAnalysis& a = *analysed;
+    const core::ShotAnalysis& a = *processed->analysis;
     out.warnings.insert(out.warnings.end(), a.warnings.begin(), a.warnings.end());
     out.method = a.method;
     out.omegaDegPerPs = a.omegaDegPerPs;

@@ -1,5 +1,7 @@
 #include <cup/daemon/app.h>
 
+#include <atomic>
+
 #include <spdlog/spdlog.h>
 
 #include "shot/acquisition.h"
@@ -18,6 +20,7 @@ namespace {
 // Two readers: one may wait on a slow disk or a hung instrument while the other answers.
 constexpr std::size_t kReaderThreads = 2;
 constexpr std::size_t kReaderQueue = 256;
+constexpr std::size_t kRecordWriterQueue = 64;
 
 }  // namespace
 
@@ -53,7 +56,9 @@ Status App::start() {
     if (!dataDirLock) return fail(std::move(dataDirLock).error());
     dataDirLock_ = std::make_unique<storage::DataDirLock>(std::move(*dataDirLock));
 
-    auto store = ShotStore::open(config_.dataDir);
+    StoreOptions storeOptions;
+    storeOptions.summaryBudgetBytes = config_.shotIndexBytes;
+    auto store = ShotStore::open(config_.dataDir, storeOptions);
     if (!store) return fail(std::move(store).error());
     store_ = std::move(*store);
     const StoreOpenReport& report = store_->openReport();
@@ -115,6 +120,7 @@ Status App::start() {
         if (!submitted) spdlog::warn("start-up calibration not run: {}", submitted.error().message);
     }
     readers_ = std::make_unique<ReadPool>(kReaderThreads, kReaderQueue);
+    recordWriter_ = std::make_unique<ReadPool>(1, kRecordWriterQueue);
     instrumentReads_ = std::make_unique<CoalescedReads>();
     ServerOptions options;
     options.tcpHost = config_.listenHost;
@@ -178,6 +184,9 @@ void App::stop() {
     // it is left interrupted, to be resumed after the restart.
     if (sweeps_) sweeps_->shutdown();
     if (jobs_) jobs_->shutdown();
+    // Queued sweep requests are answered before the readers and the server go (a resume now
+    // finds the job runner shut and says so).
+    if (recordWriter_) recordWriter_->shutdown();
     // The readers answer through the io thread's executor: they finish (and answer what was
     // queued) while the server still runs; later reads are refused at once.
     if (readers_) readers_->shutdown();
@@ -206,6 +215,26 @@ Expected<Json> App::readLater(CallContext& ctx, std::function<Expected<Json>()> 
             result = Error::internal(std::string("the read failed unexpectedly: ") + e.what());
         }
         reply(std::move(result));
+    });
+    if (!queued) {
+        ctx.deferred = false;  // answered now, with the refusal
+        return fail(std::move(queued).error());
+    }
+    return Json(nullptr);
+}
+
+Expected<Json> App::writeLater(CallContext& ctx, std::function<void(Reply)> work) {
+    // Once only: `work` may have answered before it threw.
+    auto answered = std::make_shared<std::atomic<bool>>(false);
+    Reply reply = [answered, deferred = ctx.defer()](Expected<Json> result) {
+        if (!answered->exchange(true)) deferred(std::move(result));
+    };
+    auto queued = recordWriter_->submit([reply, work = std::move(work)] {
+        try {
+            work(reply);
+        } catch (const std::exception& e) {
+            reply(Error::internal(std::string("the request failed unexpectedly: ") + e.what()));
+        }
     });
     if (!queued) {
         ctx.deferred = false;  // answered now, with the refusal

@@ -161,7 +161,7 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
                                              "max_connections", "line_timeout_ms", "idle_timeout_ms",
                                              "socket_send_buffer_bytes", "max_sweep_points",
                                              "disk_reserve_bytes", "max_batch", "max_subscriptions",
-                                             "job_history_bytes"}));
+                                             "job_history_bytes", "shot_index_bytes"}));
         // Every limit has a range: a typo of 0 or of three extra digits must not turn a limit
         // off or make it meaningless.
         // Up to an exabyte: a reserve larger than any disk is how a test (or a read-only lab) says
@@ -186,6 +186,7 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
         CUP_TRY(readLimit(l, "max_batch", 1, 100000, c.maxBatch));
         CUP_TRY(readLimit(l, "max_subscriptions", 1, 4096, c.maxSubscriptions));
         CUP_TRY(readLimit(l, "job_history_bytes", 1024, 1ull << 32, c.jobHistoryBytes));
+        CUP_TRY(readLimit(l, "shot_index_bytes", 1024, 1ull << 36, c.shotIndexBytes));
     }
     if (doc.contains("sim")) {
         CUP_TRY(expectType(doc["sim"], "sim", Json::value_t::object, "an object"));

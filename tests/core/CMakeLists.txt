@@ -18,4 +18,5 @@ cup_add_test_executable(core_tests unit
         shot_analysis_test.cpp
         sweep_fit_test.cpp
         photon_transfer_test.cpp
+        shot_processing_test.cpp
     LIBS cup::core)

@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "shot_fixtures.h"
+#include "shot_index.h"
 #include "temp_dir.h"
 
 namespace cup::daemon {
@@ -506,6 +507,82 @@ TEST(ShotStore, ReconstructionsAreSavedBesideTheShotAndListedUnderIt) {
     EXPECT_TRUE(recon->cube);
     EXPECT_EQ(recon->reconstruction["algorithm"], "gap-tv");
     EXPECT_EQ(store->loadReconstruction(id, 3).error().code, ErrorCode::kNotFound);
+}
+
+// limits.shot_index_bytes: past the budget the oldest summaries live only in their files, and
+// shot.get and shot.list read them back: what they serve is the same as with every summary
+// kept (a store opened on the same folder without a budget is the second implementation).
+TEST(ShotStore, ABoundedIndexServesTheSameSummariesFromTheFiles) {
+    TempDir dir;
+    std::vector<std::string> ids;
+    {
+        StoreOptions bounded{false};
+        bounded.summaryBudgetBytes = 1;  // every summary but none fits: all read back
+        auto store = ShotStore::open(dir.path(), bounded);
+        ASSERT_TRUE(store);
+        for (int i = 0; i < 4; ++i) {
+            auto saved = (*store)->save(formulaShot(4, 4, 1, 2, 2));
+            ASSERT_TRUE(saved);
+            ids.push_back(saved->stem().string());
+        }
+        ShotRecord recon = formulaShot();
+        recon.summary["reconstruction"] = {{"algorithm", "gap-tv"}};
+        ASSERT_TRUE((*store)->saveReconstruction(ids[0], recon));
+    }
+    StoreOptions unbounded{false};
+    unbounded.summaryBudgetBytes = 0;
+    auto all = ShotStore::open(dir.path(), unbounded);
+    ASSERT_TRUE(all);
+    for (std::size_t budget : {std::size_t{1}, std::size_t{1500}, std::size_t{64} << 20}) {
+        StoreOptions options{false};
+        options.summaryBudgetBytes = budget;
+        auto store = ShotStore::open(dir.path(), options);
+        ASSERT_TRUE(store);
+        EXPECT_EQ((*store)->list(0), (*all)->list(0)) << "budget " << budget;
+        EXPECT_EQ((*store)->list(2, ids[2]), (*all)->list(2, ids[2])) << "budget " << budget;
+        for (const auto& id : ids) {
+            auto bounded = (*store)->summary(id);
+            ASSERT_TRUE(bounded) << bounded.error().message;
+            EXPECT_EQ(*bounded, *(*all)->summary(id)) << id << " at budget " << budget;
+        }
+        EXPECT_EQ((*(*store)->summary(ids[0]))["recons"][0]["reconstruction"]["algorithm"], "gap-tv");
+    }
+}
+
+TEST(ShotIndex, HoldsTheNewestSummariesWithinItsBudget) {
+    storage::ShotIndex index;
+    const nlohmann::json summary = {{"label", std::string(200, 'x')}};
+    const std::size_t each = summary.dump().size();
+    index.setSummaryBudget(3 * each);
+    // Added out of order, as a scan of a folder finds them.
+    for (const char* id : {"20260101-000003-0001", "20260101-000001-0001", "20260101-000005-0001",
+                           "20260101-000002-0001", "20260101-000004-0001"}) {
+        index.addShot(id, storage::ShotEntry{std::string(id) + ".h5", summary, {}});
+        EXPECT_LE(index.heldSummaryBytes(), 3 * each);
+    }
+    const auto newest = index.newest(0, std::nullopt);
+    ASSERT_EQ(newest.size(), 5u);
+    // Held: a run of the newest; let go: the oldest, which keep their files.
+    std::size_t held = 0;
+    bool seenLetGo = false;
+    for (const auto& entry : newest) {
+        if (entry.summaryHeld) {
+            EXPECT_FALSE(seenLetGo) << "a held summary older than one let go";
+            EXPECT_EQ(entry.summary, summary);
+            ++held;
+        } else {
+            seenLetGo = true;
+            EXPECT_TRUE(entry.summary.is_null());
+            EXPECT_FALSE(entry.file.empty());
+        }
+    }
+    EXPECT_GE(held, 1u);
+    EXPECT_LE(held, 3u);
+    EXPECT_EQ(index.heldSummaryBytes(), held * each);
+    // A shot added later that is newer is held, and the budget still holds.
+    index.addShot("20260101-000006-0001", storage::ShotEntry{"6.h5", summary, {}});
+    EXPECT_TRUE(index.find("20260101-000006-0001")->summaryHeld);
+    EXPECT_LE(index.heldSummaryBytes(), 3 * each);
 }
 
 TEST(ShotStore, ConcurrentSavesOfDifferentShotsAreSafe) {

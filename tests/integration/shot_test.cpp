@@ -164,6 +164,11 @@ TEST_F(Shot, ProgressEventsAreThrottledAndDoneIsPublished) {
     auto jobState = client_.call("jobs.get", {{"job_id", (*job)["job_id"]}});
     ASSERT_TRUE(jobState);
     EXPECT_EQ((*jobState)["state"], "done");
+    // One typed result: the job's result, shot.done and shot.get are the same object.
+    EXPECT_EQ((*jobState)["result"], done);
+    auto stored = client_.call("shot.get", {{"shot_id", done["shot_id"]}});
+    ASSERT_TRUE(stored) << stored.error().message;
+    EXPECT_EQ(*stored, done);
 }
 
 TEST_F(Shot, SecondOperatorGetsBusyAndCancelStopsTheReconstruction) {

@@ -1,10 +1,13 @@
 #include <iterator>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
 #include <cup/daemon/event_bus.h>
 #include <cup/daemon/jobs.h>
 #include <cup/proto/jsonrpc.h>
+
+#include "../util/guarded.h"
 
 namespace cup::daemon {
 
@@ -185,6 +188,10 @@ void JobRunner::run() {
             std::lock_guard inner(mutex_);
             if (auto j = weak.lock()) j->progress = p;
         };
+        std::vector<std::function<void()>> announcements;
+        context.whenFree = [&announcements](std::function<void()> announce) {
+            announcements.push_back(std::move(announce));
+        };
         lock.unlock();
 
         Expected<Json> outcome = runGuarded(*job, context);
@@ -207,6 +214,9 @@ void JobRunner::run() {
         // has the answer must not find this one still "running".
         running_.reset();
         lock.unlock();
+        for (auto& announce : announcements) {
+            guarded("job runner announcing a job's end", announce);
+        }
         if (done) notifyGuarded(job->id, job->kind, done, outcome);
         lock.lock();
     }

@@ -130,30 +130,31 @@ void App::registerShotMethods() {
                      auto params = readShotParams(p, config_.maxIterations);
                      if (!params) return fail(std::move(params).error());
                      return runJob(ctx, "shot", p.raw(), p.value("wait", true),
-                                   [this, params = *params](JobContext& job) {
-                                       return pipeline_->acquire(params, job);
-                                   },
-                                   [this](const Expected<Json>& r) {
-                                       if (r) {
-                                           bus_.publish("shot.done", *r);
-                                       } else {
-                                           bus_.publish("shot.failed", proto::errorObject(r.error()));
-                                       }
+                                   [this, params = *params](JobContext& job) -> Expected<Json> {
+                                       auto shot = pipeline_->acquire(params, job);
+                                       if (!shot) return fail(std::move(shot).error());
+                                       return toJson(*shot);
                                    });
                  });
     methods_.add({"shot.get", Role::kObserver, "A stored shot's summary",
                   {{"shot_id", s::string(s::kMaxIdLength), true, "the shot"}}, s::object()},
-                 [this](CallContext&, const Params& p) -> Expected<Json> {
-                     return store_->summary(p.at("shot_id").get<std::string>());
+                 [this](CallContext& ctx, const Params& p) -> Expected<Json> {
+                     // On a reader: an old shot's summary is read back from its file.
+                     return readLater(ctx, [this, id = p.at("shot_id").get<std::string>()] {
+                         return store_->summary(id);
+                     });
                  });
     methods_.add({"shot.list", Role::kObserver, "Stored shots, newest first",
                   {{"limit", s::integer(1, 10000), false, "at most this many (default 50)"},
                    {"before", s::string(s::kMaxIdLength), false, "only shots older than this shot id"}},
                   {{"type", "array"}}},
-                 [this](CallContext&, const Params& p) -> Expected<Json> {
+                 [this](CallContext& ctx, const Params& p) -> Expected<Json> {
                      std::optional<std::string> before;
                      if (p.has("before")) before = p.at("before").get<std::string>();
-                     return Json(store_->list(static_cast<std::size_t>(p.value("limit", 50)), before));
+                     const auto limit = static_cast<std::size_t>(p.value("limit", 50));
+                     return readLater(ctx, [this, limit, before]() -> Expected<Json> {
+                         return Json(store_->list(limit, before));
+                     });
                  });
     methods_.add({"shot.data", Role::kObserver,
                   "A stored shot's raw frame, mask, cube, one frame or a montage as npy or png",
@@ -178,10 +179,17 @@ void App::registerShotMethods() {
                      auto params = readShotParams(p, config_.maxIterations);
                      if (!params) return fail(std::move(params).error());
                      const std::string shotId = p.at("shot_id").get<std::string>();
-                     CUP_TRY(store_->summary(shotId));  // not_found now, not from the job
+                     // not_found now, not from the job (and from memory: this is the io thread)
+                     if (!store_->contains(shotId)) {
+                         Error e = Error::notFound("shot", "no shot " + shotId + " is stored (see shot.list)");
+                         e.data["shot_id"] = shotId;
+                         return e;
+                     }
                      return runJob(ctx, "recon", p.raw(), p.value("wait", true),
-                                   [this, shotId, params = *params](JobContext& job) {
-                                       return pipeline_->reconstructStored(shotId, params, job);
+                                   [this, shotId, params = *params](JobContext& job) -> Expected<Json> {
+                                       auto shot = pipeline_->reconstructStored(shotId, params, job);
+                                       if (!shot) return fail(std::move(shot).error());
+                                       return toJson(*shot);
                                    },
                                    [this](const Expected<Json>& r) {
                                        if (r) bus_.publish("recon.done", *r);

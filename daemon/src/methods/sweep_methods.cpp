@@ -32,7 +32,11 @@ void App::registerSweepMethods() {
     methods_.add({"sweep.start", Role::kOperator,
                   "Sweep the delay: shots at each δt, Ω against δt, and the fit (time zero, chirp, τ0)",
                   startParams, s::object()},
-                 [this](CallContext&, const Params& p) -> Expected<Json> { return sweeps_->start(p.raw()); });
+                 [this](CallContext& ctx, const Params& p) -> Expected<Json> {
+                     return writeLater(ctx, [this, params = p.raw()](Reply reply) {
+                         reply(sweeps_->start(params));
+                     });
+                 });
     const proto::ParamSpec id{"sweep_id", s::string(s::kMaxIdLength), true, "the sweep"};
     methods_.add({"sweep.get", Role::kObserver, "A sweep: state, points, fit", {id}, s::object()},
                  [this](CallContext& ctx, const Params& p) -> Expected<Json> {
@@ -57,8 +61,9 @@ void App::registerSweepMethods() {
         const auto request = *sweep::requestFromString(verb);
         methods_.add({std::string("sweep.") + verb, Role::kOperator, summary, {id}, s::object()},
                      [this, request](CallContext& ctx, const Params& p) -> Expected<Json> {
-                         sweeps_->request(p.at("sweep_id").get<std::string>(), request, ctx.defer());
-                         return Json(nullptr);  // answered through the deferred reply
+                         return writeLater(ctx, [this, request, id = p.at("sweep_id").get<std::string>()](Reply reply) {
+                             sweeps_->request(id, request, std::move(reply));
+                         });
                      });
     }
 }

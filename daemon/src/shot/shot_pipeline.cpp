@@ -7,10 +7,9 @@
 #include <spdlog/spdlog.h>
 
 #include <cup/core/calibration.h>
-#include <cup/core/cup_operator.h>
-#include <cup/core/light_spring_prior.h>
+#include <cup/core/cnn_denoiser.h>
 #include <cup/core/shot_analysis.h>
-#include <cup/core/solver.h>
+#include <cup/core/shot_processing.h>
 #include <cup/core/units.h>
 #include <cup/daemon/app.h>
 #include <cup/proto/json_read.h>
@@ -153,8 +152,8 @@ struct ShotPipeline::Outcome {
     bool calibratedMask = false;
     std::optional<core::Image> dark;
     std::optional<core::Cube> cube;
-    Json reconstruction = nullptr;
-    Json analysis = nullptr;
+    std::optional<ShotReconstructionSummary> reconstruction;
+    std::optional<core::ShotAnalysis> analysis;
     std::vector<double> timesPs, anglesDeg;
     std::vector<std::string> warnings;
     Json timings = Json::object();
@@ -169,27 +168,30 @@ ShotPipeline::ShotPipeline(Lab& lab, Acquisition& acquisition, CalibrationStore&
     : lab_(lab), acquisition_(acquisition), calibrations_(calibrations), store_(store), bus_(bus),
       config_(config) {}
 
+Expected<std::shared_ptr<core::Denoiser>> ShotPipeline::learnedDenoiser() {
+    // Loaded on the job thread the first time a shot asks for pnp-ffdnet, then kept: reading
+    // and compiling the network per shot cost more than some reconstructions.
+    if (!cnn_) {
+        auto loaded = core::CnnDenoiser::load();
+        if (!loaded) return fail(std::move(loaded).error());
+        cnn_ = std::shared_ptr<core::Denoiser>(std::move(*loaded));
+    }
+    return cnn_;
+}
+
 Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& params,
                                            JobContext& job) {
     const CupGeometry& g = lab_.geometry();
     if (!params.reconstruct) return ok();
-    auto start = Clock::now();
-    auto op = core::CupOperator::create(
-        shot.maskUsed, {g.frames, static_cast<int>(std::lround(g.shearPixelsPerFrame)),
-                        core::ShearAxis::kRows});
-    if (!op) return fail(std::move(op).error());
-    core::SolverParams solverParams;
     const auto& r = params.reconstruction;
-    CUP_TRY(solverParams.set("iterations", r.iterations));
-    CUP_TRY(solverParams.set("tv_weight", r.tvWeight.value_or(0.05)));
-    if (r.rho) CUP_TRY(solverParams.set("rho", *r.rho));
-    if (r.lambda) CUP_TRY(solverParams.set("lambda", *r.lambda));
+    core::ShotProcessingInput in;
+    in.measurement = &shot.measurement;
+    in.calibrations.mask = &shot.maskUsed;
     // The camera's noise model, as the fit uses it: measured (calibrate.gain) at this MCP gain,
     // else the config's nominal values.
-    const auto gain = calibrations_.gainFor(acquisition_.operateSettings().mcpGain);
-    core::ModelFitNoise noise{g.gainAduPerE, g.excessNoiseFactor, g.readNoiseE};
-    if (gain) {
-        noise = gain->noise();
+    in.calibrations.noise = {g.gainAduPerE, g.excessNoiseFactor, g.readNoiseE};
+    if (const auto gain = calibrations_.gainFor(acquisition_.operateSettings().mcpGain)) {
+        in.calibrations.noise = gain->noise();
     } else {
         shot.warnings.push_back(calibrations_.gain()
                                     ? "gain calibration stale (another MCP gain): nominal sensor "
@@ -197,24 +199,28 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
                                     : "no gain calibration: nominal sensor noise used (run "
                                       "calibrate.gain)");
     }
-    noise.readNoise = std::max(noise.readNoise, 0.5);
-    // pnp-ffdnet only: the dimmer the shot, the stronger its learned prior (light_spring_prior.h).
-    Json learnedPrior;
-    if (r.algorithm == "pnp-ffdnet") {
-        auto relativeNoise = core::brightRelativeNoise(shot.measurement, noise);
-        solverParams.sigmaScale =
-            core::lightSpringSigmaScale(relativeNoise ? *relativeNoise : std::nan(""));
-        learnedPrior = {{"sigma_scale", solverParams.sigmaScale},
-                        {"relative_noise", relativeNoise ? number(*relativeNoise) : Json()}};
-        if (!relativeNoise) {
-            shot.warnings.push_back("the shot's noise could not be estimated (" +
-                                    relativeNoise.error().message +
-                                    "): pnp-ffdnet used the bright-shot prior");
-        }
+    if (auto psf = calibrations_.psf()) in.calibrations.psfSigmaPx = psf->psf.sigmaPx;
+    if (shot.dark) {
+        in.calibrations.darkPeakAdu = *std::max_element(shot.dark->data(), shot.dark->data() + shot.dark->size());
     }
-    solverParams.init = core::InitialEstimate::kNormalizedAdjoint;
-    auto solver = core::makeSolver(r.algorithm, solverParams);
-    if (!solver) return fail(std::move(solver).error());
+    in.source = shot.source.core();
+    in.commandedDelay = units::fsToSeconds(shot.delayFs.value_or(0.0));
+    in.frames = g.frames;
+    in.shearPixelsPerFrame = g.shearPixelsPerFrame;
+    in.frameInterval = shot.frameIntervalS;
+    in.reconstruct = true;
+    in.analyze = params.analyze;
+    in.reconstruction.algorithm = r.algorithm;
+    core::SolverParams& solverParams = in.reconstruction.params;
+    CUP_TRY(solverParams.set("iterations", r.iterations));
+    CUP_TRY(solverParams.set("tv_weight", r.tvWeight.value_or(0.05)));
+    if (r.rho) CUP_TRY(solverParams.set("rho", *r.rho));
+    if (r.lambda) CUP_TRY(solverParams.set("lambda", *r.lambda));
+    if (r.algorithm == "pnp-ffdnet") {
+        auto cnn = learnedDenoiser();
+        if (!cnn) return fail(std::move(cnn).error());
+        in.reconstruction.denoiser = *cnn;
+    }
 
     core::SolveControl control;
     control.stop = job.stop;
@@ -234,96 +240,65 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
             bus_.publish("shot.progress", std::move(data));
         }
     };
-    core::Cube cube;
-    auto report = (*solver)->solve(*op, shot.measurement, cube, control);
-    if (!report) return fail(std::move(report).error());
-    if (report->status == core::SolveStatus::kCancelled) {
+    in.analysisBegins = [&] {
+        bus_.publish("shot.progress", {{"shot_id", shot.shotId}, {"job_id", job.id}, {"stage", "analyze"}});
+    };
+    auto processed = core::processShot(in, control);
+    if (!processed) return fail(std::move(processed).error());
+    core::ShotProcessing& done = *processed;
+    shot.warnings.insert(shot.warnings.end(), done.warnings.begin(), done.warnings.end());
+    if (done.interrupted == core::SolveStatus::kCancelled) {
         Error e{ErrorCode::kAborted,
                 "shot " + shot.shotId + " was cancelled during reconstruction (iteration " +
-                    std::to_string(report->iterations) + ")",
+                    std::to_string(done.interruptedAtIteration) + ")",
                 {}};
         e.data["shot_id"] = shot.shotId;
         return e;
     }
-    if (report->status == core::SolveStatus::kTimedOut) {
-        return timedOut("the reconstruction (iteration " + std::to_string(report->iterations) + ")",
+    if (done.interrupted == core::SolveStatus::kTimedOut) {
+        return timedOut("the reconstruction (iteration " + std::to_string(done.interruptedAtIteration) + ")",
                         shot.timeoutS);
     }
-    if (report->status == core::SolveStatus::kDiverged) {
-        shot.warnings.push_back("the reconstruction diverged; its frames are not reliable");
+    if (done.analysisTimedOut) return timedOut("the analysis", shot.timeoutS);
+    shot.timings["reconstruct"] = done.reconstructSeconds * 1e3;
+    core::ShotReconstruction& rec = *done.reconstruction;
+    ShotReconstructionSummary summary;
+    summary.algorithm = rec.algorithm;
+    summary.iterations = rec.report.iterations;
+    summary.residual = rec.report.residual;
+    summary.seconds = rec.report.seconds;
+    summary.operatorSeconds = rec.report.operatorSeconds;
+    summary.denoiserSeconds = rec.report.denoiserSeconds;
+    summary.frames = g.frames;
+    summary.height = g.height;
+    summary.width = g.width;
+    summary.frameIntervalPs = units::secondsToPs(shot.frameIntervalS);
+    summary.calibratedMask = shot.calibratedMask;
+    summary.params = r.toJson();
+    summary.sigmaScale = rec.sigmaScale;
+    summary.relativeNoise = rec.relativeNoise;
+    shot.reconstruction = std::move(summary);
+    shot.cube = std::move(rec.cube);
+    if (done.analysis) {
+        shot.timings["analyze"] = done.analyzeSeconds * 1e3;
+        shot.timesPs = done.analysis->timesPs;
+        shot.anglesDeg = done.analysis->anglesDeg;
+        shot.analysis = std::move(done.analysis);
     }
-    shot.timings["reconstruct"] = msSince(start);
-    shot.reconstruction = {{"algorithm", r.algorithm},
-                           {"iterations", report->iterations},
-                           {"residual", number(report->residual)},
-                           {"time_ms", report->seconds * 1e3},
-                           {"operator_ms", report->operatorSeconds * 1e3},
-                           {"denoiser_ms", report->denoiserSeconds * 1e3},
-                           {"shape", {g.frames, g.height, g.width}},
-                           {"frame_interval_ps", units::secondsToPs(shot.frameIntervalS)},
-                           {"mask", shot.calibratedMask ? "calibrated" : "nominal"},
-                           {"params", r.toJson()}};
-    if (!learnedPrior.is_null()) shot.reconstruction.update(learnedPrior);
-    shot.cube = std::move(cube);
-    if (!params.analyze) return ok();
-
-    start = Clock::now();
-    bus_.publish("shot.progress", {{"shot_id", shot.shotId}, {"job_id", job.id}, {"stage", "analyze"}});
-    core::ShotAnalysisInput in;
-    in.measurement = &shot.measurement;
-    in.mask = &shot.maskUsed;
-    in.reconstruction = &*shot.cube;
-    in.source = shot.source.core();
-    in.commandedDelay = units::fsToSeconds(shot.delayFs.value_or(0.0));
-    in.frames = g.frames;
-    in.shearPixelsPerFrame = g.shearPixelsPerFrame;
-    in.frameInterval = shot.frameIntervalS;
-    in.noise = noise;
-    if (auto psf = calibrations_.psf()) in.psfSigmaPx = psf->psf.sigmaPx;
-    float darkPeak = 0;
-    if (shot.dark) darkPeak = *std::max_element(shot.dark->data(), shot.dark->data() + shot.dark->size());
-    in.saturationAdu = 65535.0 - darkPeak - 1.0;
-    in.deadline = shot.deadline;
-    auto analysis = core::analyzeShot(in);
-    if (!analysis) return fail(std::move(analysis).error());
-    // The fit's solves stop at the deadline with whatever they reached: not a result to report.
-    if (Clock::now() > shot.deadline) return timedOut("the analysis", shot.timeoutS);
-    shot.timings["analyze"] = msSince(start);
-    const core::ShotAnalysis& a = *analysis;
-    Json parameters = Json::object();
-    for (const auto& fp : a.parameters) {
-        parameters[fp.name] = {{"value", number(fp.value)},
-                               {"stderr", number(fp.standardError)},
-                               {"out_of_range", fp.outOfRange}};
-    }
-    std::vector<std::string> warnings = shot.warnings;
-    warnings.insert(warnings.end(), a.warnings.begin(), a.warnings.end());
-    shot.analysis = {{"method", a.method},
-                     {"petals", a.petals},
-                     {"direction", a.direction},
-                     {"omega_deg_per_ps", number(a.omegaDegPerPs)},
-                     {"omega_stderr_deg_per_ps", number(a.omegaStderrDegPerPs)},
-                     {"theory_omega_deg_per_ps", number(a.theoryOmegaDegPerPs)},
-                     {"relative_error", number(a.relativeError)},
-                     {"recon_omega_deg_per_ps",
-                      a.reconOmegaDegPerPs ? number(*a.reconOmegaDegPerPs) : Json(nullptr)},
-                     {"fit_omega_deg_per_ps",
-                      a.fitOmegaDegPerPs ? number(*a.fitOmegaDegPerPs) : Json(nullptr)},
-                     {"fit",
-                      {{"reduced_chi2", number(a.reducedChi2Roi)},
-                       {"reduced_chi2_all", number(a.reducedChi2All)},
-                       {"parameters", parameters},
-                       {"iterations", a.fitIterations},
-                       {"seconds", a.fitSeconds}}},
-                     {"warnings", warnings},
-                     {"times_ps", a.timesPs},
-                     {"angles_deg", a.anglesDeg}};
-    shot.timesPs = a.timesPs;
-    shot.anglesDeg = a.anglesDeg;
     return ok();
 }
 
-Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) {
+Expected<ShotResult> ShotPipeline::acquire(const ShotParams& params, JobContext& job) {
+    auto result = takeShot(params, job);
+    // Announced here for every caller; once the job runner is free of a shot.acquire job, so
+    // that a client who takes the next shot on hearing this one is not told the lab is busy.
+    Json event = result ? toJson(*result) : proto::errorObject(result.error());
+    const char* topic = result ? "shot.done" : "shot.failed";
+    job.afterJob([this, topic, event = std::move(event)]() mutable { bus_.publish(topic, std::move(event)); });
+    return result;
+}
+
+Expected<ShotResult> ShotPipeline::takeShot(const ShotParams& params, JobContext& job) {
     const auto begun = Clock::now();
     const auto deadline = begun + std::chrono::duration_cast<Clock::duration>(
                                       std::chrono::duration<double>(params.timeoutS));
@@ -440,11 +415,11 @@ Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) 
     }
 
     // Summary, then the file (whose path goes into the summary).
-    Json summary = summaryOf(shot, job);
+    ShotResult result = resultOf(shot, job);
     t = Clock::now();
     if (params.save && store_) {
         bus_.publish("shot.progress", {{"shot_id", shot.shotId}, {"job_id", job.id}, {"stage", "save"}});
-        auto path = store_->save(recordOf(shot, summary, params));
+        auto path = store_->save(recordOf(shot, toJson(result), params));
         if (!path) {
             Error e = std::move(path).error();
             e.message = "shot " + shot.shotId + " was measured but could not be saved: " + e.message +
@@ -454,38 +429,43 @@ Expected<Json> ShotPipeline::acquire(const ShotParams& params, JobContext& job) 
             // The instruments' time and the analysis are not lost with the file: the caller
             // still gets every summary field, only "file" stays null. Text, because error data
             // holds scalars only (core/error.h has no JSON).
-            summary["timings_ms"]["save"] = msSince(t);
-            summary["timings_ms"]["total"] = msSince(begun);
-            e.data["summary"] = proto::toText(summary);
+            result.timings["save"] = msSince(t);
+            result.timings["total"] = msSince(begun);
+            e.data["summary"] = proto::toText(toJson(result));
             return fail(std::move(e));
         }
-        summary["file"] = path->string();
+        result.file = path->string();
+    }
+    result.timings["save"] = msSince(t);
+    result.timings["total"] = msSince(begun);
+    if (result.file) {
+        // The file was written before its own save time was known: shot.get serves the summary
+        // as shot.done carries it (the file's copy lacks only timings_ms.save and total).
+        store_->amendSummary(shot.shotId, toJson(result));
         // The pictures are drawn on the picture thread, from what this shot no longer needs.
         if (pictures_ != nullptr) {
-            pictures_->submit({shot.shotId, summary, std::move(shot.cube),
+            pictures_->submit({shot.shotId, toJson(result), std::move(shot.cube),
                                std::move(shot.measurement), shot.timesPs, shot.anglesDeg});
         }
     }
-    summary["timings_ms"]["save"] = msSince(t);
-    summary["timings_ms"]["total"] = msSince(begun);
-    return summary;
+    return result;
 }
 
-Json ShotPipeline::summaryOf(const Outcome& shot, const JobContext& job) const {
-    Json analysis = shot.analysis;
-    if (analysis.is_null() && !shot.warnings.empty()) analysis = {{"warnings", shot.warnings}};
-    return {{"shot_id", shot.shotId},
-            {"time", shot.time},
-            {"label", shot.label},
-            {"delay_fs", shot.delayFs ? Json(*shot.delayFs) : Json(nullptr)},
-            {"stage_position_um", shot.stagePositionUm ? Json(*shot.stagePositionUm) : Json(nullptr)},
-            {"source", shot.source.toJson()},
-            {"raw", rawStats(shot.raw)},
-            {"reconstruction", shot.reconstruction},
-            {"analysis", analysis},
-            {"file", nullptr},
-            {"job_id", job.id},
-            {"timings_ms", shot.timings}};
+ShotResult ShotPipeline::resultOf(const Outcome& shot, const JobContext& job) const {
+    ShotResult r;
+    r.shotId = shot.shotId;
+    r.time = shot.time;
+    r.label = shot.label;
+    r.jobId = job.id;
+    r.delayFs = shot.delayFs;
+    r.stagePositionUm = shot.stagePositionUm;
+    r.source = shot.source;
+    r.raw = rawStats(shot.raw);
+    r.reconstruction = shot.reconstruction;
+    r.analysis = shot.analysis;
+    r.warnings = shot.warnings;
+    r.timings = shot.timings;
+    return r;
 }
 
 ShotRecord ShotPipeline::recordOf(const Outcome& shot, const Json& summary, const ShotParams& params) const {
@@ -509,7 +489,7 @@ ShotRecord ShotPipeline::recordOf(const Outcome& shot, const Json& summary, cons
     return record;
 }
 
-Expected<Json> ShotPipeline::keepMeasurement(Outcome& shot, const ShotParams& params, Error why,
+Error ShotPipeline::keepMeasurement(Outcome& shot, const ShotParams& params, Error why,
                                              JobContext& job) {
     // A timed-out shot has its raw frame: that is the measurement, and the instruments' time
     // spent on it. It is saved without a reconstruction, so that recon.run can finish it later
@@ -518,13 +498,13 @@ Expected<Json> ShotPipeline::keepMeasurement(Outcome& shot, const ShotParams& pa
     why.data["shot_id"] = shot.shotId;
     if (why.code != ErrorCode::kTimeout || !params.save || store_ == nullptr) return why;
     // Whatever the reconstruction reached is dropped: the file says "raw frame only".
-    shot.reconstruction = nullptr;
-    shot.analysis = nullptr;
+    shot.reconstruction.reset();
+    shot.analysis.reset();
     shot.cube.reset();
     shot.timesPs.clear();
     shot.anglesDeg.clear();
     shot.warnings.push_back(why.message + "; the raw frame is saved: recon.run finishes the shot");
-    auto path = store_->save(recordOf(shot, summaryOf(shot, job), params));
+    auto path = store_->save(recordOf(shot, toJson(resultOf(shot, job)), params));
     if (!path) {
         why.message += "; saving its raw frame failed too: " + path.error().message;
         return why;
@@ -535,7 +515,7 @@ Expected<Json> ShotPipeline::keepMeasurement(Outcome& shot, const ShotParams& pa
     return why;
 }
 
-Expected<Json> ShotPipeline::reconstructStored(const std::string& shotId, const ShotParams& params,
+Expected<ShotResult> ShotPipeline::reconstructStored(const std::string& shotId, const ShotParams& params,
                                                JobContext& job) {
     if (store_ == nullptr) return Error::notFound("shot", "this daemon stores no shots");
     auto stored = store_->load(shotId);
@@ -588,21 +568,12 @@ Expected<Json> ShotPipeline::reconstructStored(const std::string& shotId, const 
     }
     shot.frameIntervalS = units::psToSeconds(frameIntervalPs);
     CUP_TRY(reconstructAndAnalyze(shot, params, job));
-    Json summary{{"shot_id", shotId},
-                 {"time", shot.time},
-                 {"label", shot.label},
-                 {"source_shot_file", proto::valueAt(old, "file")},
-                 {"delay_fs", shot.delayFs ? Json(*shot.delayFs) : Json(nullptr)},
-                 {"source", shot.source.toJson()},
-                 {"raw", rawStats(shot.raw)},
-                 {"reconstruction", shot.reconstruction},
-                 {"analysis", shot.analysis},
-                 {"job_id", job.id},
-                 {"timings_ms", shot.timings}};
+    ShotResult result = resultOf(shot, job);
+    result.sourceShotFile = proto::valueAt(old, "file");
     if (params.save) {
         ShotRecord record;
         record.shotId = shotId;
-        record.summary = summary;
+        record.summary = toJson(result);
         record.mask = shot.nominalMask;
         record.maskHeight = stored->maskHeight;
         record.maskWidth = stored->maskWidth;
@@ -614,10 +585,10 @@ Expected<Json> ShotPipeline::reconstructStored(const std::string& shotId, const 
         record.softwareVersion = kVersion;
         auto path = store_->saveReconstruction(shotId, std::move(record));
         if (!path) return fail(std::move(path).error());
-        summary["file"] = path->string();
+        result.file = path->string();
     }
-    summary["timings_ms"]["total"] = msSince(begun);
-    return summary;
+    result.timings["total"] = msSince(begun);
+    return result;
 }
 
 }  // namespace cup::daemon

@@ -6,6 +6,7 @@
 // frame. Runs on the job runner's thread.
 
 #include <chrono>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -20,7 +21,10 @@
 #include <cup/daemon/shot_store.h>
 #include <cup/proto/method_table.h>
 
+#include <cup/core/denoiser.h>
+
 #include "acquisition.h"
+#include "shot_result.h"
 
 namespace cup::daemon {
 
@@ -55,20 +59,27 @@ public:
     ShotPipeline(Lab& lab, Acquisition& acquisition, CalibrationStore& calibrations,
                  ShotStore* store, EventBus& bus, const DaemonConfig& config);
 
-    Expected<Json> acquire(const ShotParams& params, JobContext& job);
-    Expected<Json> reconstructStored(const std::string& shotId, const ShotParams& params,
-                                     JobContext& job);
+    // The shot, announced with shot.started … shot.done or shot.failed (the last once the job
+    // runner is free of the job, JobContext::afterJob).
+    Expected<ShotResult> acquire(const ShotParams& params, JobContext& job);
+    // recon.run: a stored raw frame reconstructed and analysed again (the caller announces
+    // recon.done).
+    Expected<ShotResult> reconstructStored(const std::string& shotId, const ShotParams& params,
+                                           JobContext& job);
     // Where saved shots' pictures are drawn (none: not drawn until shot.data asks).
     void setPictures(pictures::PictureService* pictures) { pictures_ = pictures; }
 
 private:
     struct Outcome;
+    Expected<ShotResult> takeShot(const ShotParams& params, JobContext& job);
+    // The shot's processing (core::processShot) with the lab's calibrations.
     Status reconstructAndAnalyze(Outcome& shot, const ShotParams& params, JobContext& job);
+    Expected<std::shared_ptr<core::Denoiser>> learnedDenoiser();
     // A shot that failed after its readout: on a timeout its raw frame and calibrations are
     // saved; the error carries data.shot_id (and data.file when saved).
-    Expected<Json> keepMeasurement(Outcome& shot, const ShotParams& params, Error why, JobContext& job);
+    Error keepMeasurement(Outcome& shot, const ShotParams& params, Error why, JobContext& job);
     // What shot.done carries and the shot file stores, built in one place for every path.
-    Json summaryOf(const Outcome& shot, const JobContext& job) const;
+    ShotResult resultOf(const Outcome& shot, const JobContext& job) const;
     ShotRecord recordOf(const Outcome& shot, const Json& summary, const ShotParams& params) const;
 
     Lab& lab_;
@@ -78,6 +89,7 @@ private:
     EventBus& bus_;
     const DaemonConfig& config_;
     pictures::PictureService* pictures_ = nullptr;
+    std::shared_ptr<core::Denoiser> cnn_;  // pnp-ffdnet's network, loaded at its first use
 };
 
 }  // namespace cup::daemon

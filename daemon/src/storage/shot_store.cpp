@@ -96,6 +96,7 @@ Expected<std::unique_ptr<ShotStore>> ShotStore::open(const fs::path& dataDir,
     auto scanned = storage::scanShotsFolder(impl->shotsDir);
     impl->report = std::move(scanned.report);
     impl->index = std::move(scanned.index);
+    impl->index.setSummaryBudget(options.summaryBudgetBytes);
     for (const auto& id : scanned.ids) impl->ids.observe(id);
     logReport(impl->shotsDir, impl->report);
     return std::unique_ptr<ShotStore>(new ShotStore(std::move(impl)));
@@ -159,6 +160,12 @@ Expected<fs::path> ShotStore::save(ShotRecord record) {
     return target;
 }
 
+bool ShotStore::amendSummary(const std::string& shotId, nlohmann::json summary) {
+    Impl& s = *impl_;
+    std::lock_guard lock(s.mutex);
+    return s.index.replaceSummary(shotId, std::move(summary));
+}
+
 Expected<fs::path> ShotStore::saveReconstruction(const std::string& shotId, ShotRecord record) {
     Impl& s = *impl_;
     std::size_t k = 0;
@@ -192,17 +199,55 @@ Expected<fs::path> ShotStore::saveReconstruction(const std::string& shotId, Shot
     return target;
 }
 
+namespace {
+
+// An entry whose summaries the index let go (its byte budget) gets them back from its files;
+// a file that cannot be read any more is described by what the index still knows, and says so.
+nlohmann::json describeFromFiles(storage::ShotEntry entry) {
+    if (!entry.summaryHeld) {
+        auto summary = storage::readShotSummary(entry.file);
+        if (summary) {
+            entry.summary = std::move(*summary);
+        } else {
+            entry.summary = {{"error", summary.error().message}};
+        }
+        for (auto& r : entry.recons) {
+            if (auto s = storage::readShotSummary(r.file)) r.summary = std::move(*s);
+        }
+    }
+    return ShotIndex::describe(entry);
+}
+
+}  // namespace
+
 Expected<nlohmann::json> ShotStore::summary(const std::string& shotId) const {
-    std::lock_guard lock(impl_->mutex);
-    auto described = impl_->index.describe(shotId);
-    if (described.is_null()) return unknownShot(shotId);
-    return described;
+    storage::ShotEntry entry;
+    {
+        std::lock_guard lock(impl_->mutex);
+        const storage::ShotEntry* found = impl_->index.find(shotId);
+        if (found == nullptr) return unknownShot(shotId);
+        if (found->summaryHeld) return ShotIndex::describe(*found);
+        entry = *found;
+    }
+    return describeFromFiles(std::move(entry));  // off the lock: it reads files
 }
 
 std::vector<nlohmann::json> ShotStore::list(std::size_t limit,
                                             const std::optional<std::string>& before) const {
+    std::vector<storage::ShotEntry> entries;
+    {
+        std::lock_guard lock(impl_->mutex);
+        entries = impl_->index.newest(limit, before);
+    }
+    std::vector<nlohmann::json> out;
+    out.reserve(entries.size());
+    for (auto& entry : entries) out.push_back(describeFromFiles(std::move(entry)));
+    return out;
+}
+
+bool ShotStore::contains(const std::string& shotId) const {
     std::lock_guard lock(impl_->mutex);
-    return impl_->index.list(limit, before);
+    return impl_->index.contains(shotId);
 }
 
 std::size_t ShotStore::size() const {

@@ -226,9 +226,13 @@ Expected<Json> SweepManager::start(const Json& params) {
     {
         std::lock_guard lock(mutex_);
         id = ids_.next(std::chrono::system_clock::now());
-        record.id = id;
-        record.created = record.updated = isoTimeNow();
-        CUP_TRY(saveRecord(settings_.dir, record));
+    }
+    record.id = id;
+    record.created = record.updated = isoTimeNow();
+    // Written before the id is known to anyone, so no other write of this file can overlap it.
+    CUP_TRY(saveRecord(settings_.dir, record));
+    {
+        std::lock_guard lock(mutex_);
         auto entry = std::make_shared<Entry>();
         entry->record = std::move(record);
         entry->cancel = std::make_shared<std::stop_source>();
@@ -280,23 +284,29 @@ Expected<std::string> SweepManager::submitRun(const std::string& id) {
 void SweepManager::runEnded(const std::string& id, const std::shared_ptr<std::stop_source>& cancel) {
     Json described;
     std::vector<Reply> waiters;
+    std::shared_ptr<Entry> entry;
+    bool interrupted = false;
     {
         std::lock_guard lock(mutex_);
         auto it = entries_.find(id);
         if (it == entries_.end() || it->second->cancel != cancel) return;
-        Entry& e = *it->second;
+        entry = it->second;
+        Entry& e = *entry;
         if (!e.runEnded && e.record.state == SweepState::kRunning) {
             e.record.state = SweepState::kInterrupted;
             e.record.updated = isoTimeNow();
-            if (auto saved = saveRecord(settings_.dir, e.record); !saved) {
-                spdlog::error("sweep {}: could not write its record: {}", id, saved.error().message);
-            }
+            interrupted = true;
         }
         e.cancel.reset();
         e.pending.reset();
         waiters.swap(e.waiters);
         described = describe(e);
         e.jobId.clear();
+    }
+    if (interrupted) {
+        if (auto saved = persist(*entry); !saved) {
+            spdlog::error("sweep {}: could not write its record: {}", id, saved.error().message);
+        }
     }
     publishState(described);
     for (auto& w : waiters) w(described);
@@ -366,12 +376,15 @@ void SweepManager::request(const std::string& id, SweepRequest request, Reply re
             const SweepState was = entry->record.state;
             entry->record.state = decision->next;
             entry->record.updated = isoTimeNow();
-            if (auto saved = saveRecord(settings_.dir, entry->record); !saved) {
-                entry->record.state = was;
+            lock.unlock();
+            if (auto saved = persist(*entry); !saved) {
+                lock.lock();
+                if (entry->record.state == decision->next) entry->record.state = was;
                 lock.unlock();
                 reply(fail(std::move(saved).error()));
                 return;
             }
+            lock.lock();
             Json described = describe(*entry);
             lock.unlock();
             publishState(described);
@@ -398,25 +411,29 @@ void SweepManager::request(const std::string& id, SweepRequest request, Reply re
             entry->record.state = SweepState::kRunning;
             entry->record.updated = isoTimeNow();
             entry->pending.reset();
-            entry->cancel = std::make_shared<std::stop_source>();
+            const auto run = entry->cancel = std::make_shared<std::stop_source>();
             entry->jobId.clear();
-            if (auto saved = saveRecord(settings_.dir, entry->record); !saved) {
+            lock.unlock();
+            // Undoes the resume where nothing else has moved the sweep on since.
+            auto undo = [&] {
+                std::lock_guard relock(mutex_);
+                if (entry->cancel != run || entry->record.state != SweepState::kRunning) return false;
                 entry->record.state = was;
-                lock.unlock();
+                entry->record.updated = isoTimeNow();
+                return true;
+            };
+            if (auto saved = persist(*entry); !saved) {
+                (void)undo();
                 reply(fail(std::move(saved).error()));
                 return;
             }
-            lock.unlock();
             auto job = submitRun(id);  // not under mutex_: the job may start at once
-            lock.lock();
             if (!job) {
-                entry->record.state = was;
-                entry->record.updated = isoTimeNow();
-                (void)saveRecord(settings_.dir, entry->record);
-                lock.unlock();
+                if (undo()) (void)persist(*entry);
                 reply(fail(std::move(job).error()));
                 return;
             }
+            lock.lock();
             Json described = describe(*entry);
             lock.unlock();
             publishState(described);
@@ -519,7 +536,6 @@ SweepManager::PointOutcome SweepManager::measurePoint(const std::string& id, std
                 out.kind = PointOutcome::Kind::kCancelled;
                 return out;
             }
-            bus_.publish("shot.failed", proto::errorObject(shot.error()));
             point.error = proto::errorObject(shot.error());
             spdlog::warn("sweep {} point {} (δt {} fs) shot {}: {}", id, index, delayFs, k,
                          shot.error().message);
@@ -531,15 +547,11 @@ SweepManager::PointOutcome SweepManager::measurePoint(const std::string& id, std
             }
             continue;  // the same shot again
         }
-        bus_.publish("shot.done", *shot);
-        point.shotIds.push_back(shot->value("shot_id", std::string()));
-        if ((*shot)["file"].is_string()) point.files.push_back((*shot)["file"].get<std::string>());
-        const Json a = shot->value("analysis", Json::object());
-        if (a.is_object() && a.contains("omega_deg_per_ps") && a["omega_deg_per_ps"].is_number()) {
-            omegas.push_back(a["omega_deg_per_ps"].get<double>());
-            stderrs.push_back(a.contains("omega_stderr_deg_per_ps") && a["omega_stderr_deg_per_ps"].is_number()
-                                  ? a["omega_stderr_deg_per_ps"].get<double>()
-                                  : std::numeric_limits<double>::quiet_NaN());
+        point.shotIds.push_back(shot->shotId);
+        if (shot->file) point.files.push_back(*shot->file);
+        if (auto omega = shot->omegaDegPerPs()) {
+            omegas.push_back(*omega);
+            stderrs.push_back(shot->omegaStderrDegPerPs().value_or(std::numeric_limits<double>::quiet_NaN()));
         }
         ++k;
     }
@@ -581,7 +593,22 @@ void SweepManager::updateFit(SweepRecord& r) const {
     r.fitError.clear();
 }
 
-void SweepManager::drawPlot(SweepRecord& r) const {
+Status SweepManager::persist(Entry& entry) {
+    std::lock_guard writing(entry.saving);
+    SweepRecord snapshot;
+    {
+        std::lock_guard lock(mutex_);
+        snapshot = entry.record;
+    }
+    return saveRecord(settings_.dir, snapshot);
+}
+
+void SweepManager::drawPlot(Entry& entry) {
+    SweepRecord r;
+    {
+        std::lock_guard lock(mutex_);
+        r = entry.record;
+    }
     std::vector<double> delays;
     const core::SweepFitInput in = fitInput(r, delays);
     if (in.points.empty()) return;
@@ -597,7 +624,8 @@ void SweepManager::drawPlot(SweepRecord& r) const {
     const auto path = settings_.dir / ("sweep-" + r.id + ".png");
     if (png) {
         if (auto written = storage::writeFileAtomically(path, *png, false); written) {
-            r.plot = path.string();
+            std::lock_guard lock(mutex_);
+            entry.record.plot = path.string();
             return;
         } else {
             spdlog::warn("sweep {}: its plot could not be written: {}", r.id, written.error().message);
@@ -638,6 +666,7 @@ Expected<Json> SweepManager::run(const std::string& id, const std::shared_ptr<st
         if (out.kind == PointOutcome::Kind::kCancelled) break;  // discarded: redone on resume
 
         Json pointEvent;
+        bool kept = false;
         {
             std::lock_guard lock(mutex_);
             SweepRecord& r = entry->record;
@@ -660,19 +689,7 @@ Expected<Json> SweepManager::run(const std::string& id, const std::shared_ptr<st
             }
             if (r.finished() && !failed) r.state = SweepState::kDone;
             r.updated = isoTimeNow();
-            if (failed) drawPlot(r);
-            if (auto saved = saveRecord(settings_.dir, r); !saved) {
-                // The point was measured but not recorded: stop here rather than tell clients a
-                // point is on disk that is not. Resume redoes it.
-                if (keep) r.points.pop_back();
-                failed = true;
-                failure = std::move(saved).error();
-                failure.message = "sweep " + id + ": could not write its record: " + failure.message;
-                r.error = proto::errorObject(failure);
-                r.state = SweepState::kFailed;
-                (void)saveRecord(settings_.dir, r);
-                break;
-            }
+            kept = keep;
             if (keep) {
                 pointEvent = {{"sweep_id", id},
                               {"index", index},
@@ -683,24 +700,47 @@ Expected<Json> SweepManager::run(const std::string& id, const std::shared_ptr<st
                               {"fit", r.fit}};
             }
         }
+        if (failed) drawPlot(*entry);
+        if (auto saved = persist(*entry); !saved) {
+            // The point was measured but not recorded: stop here rather than tell clients a
+            // point is on disk that is not. Resume redoes it.
+            {
+                std::lock_guard lock(mutex_);
+                SweepRecord& r = entry->record;
+                if (kept) {
+                    r.points.pop_back();
+                    updateFit(r);
+                }
+                failed = true;
+                failure = std::move(saved).error();
+                failure.message = "sweep " + id + ": could not write its record: " + failure.message;
+                r.error = proto::errorObject(failure);
+                r.state = SweepState::kFailed;
+            }
+            (void)persist(*entry);
+            break;
+        }
         if (!pointEvent.is_null()) bus_.publish("sweep.point", std::move(pointEvent));
         if (failed) break;
     }
 
-    Json described;
-    {
-        std::lock_guard lock(mutex_);
-        SweepRecord& r = entry->record;
-        if (!failed) {
+    if (!failed) {
+        {
+            std::lock_guard lock(mutex_);
+            SweepRecord& r = entry->record;
             std::optional<SweepRequest> pending = entry->pending;
             if (cancelledFromOutside && !pending) pending = SweepRequest::kAbort;
             r.state = settle(pending, r.finished());
             r.updated = isoTimeNow();
-            drawPlot(r);
-            if (auto saved = saveRecord(settings_.dir, r); !saved) {
-                spdlog::error("sweep {}: could not write its record: {}", id, saved.error().message);
-            }
         }
+        drawPlot(*entry);
+        if (auto saved = persist(*entry); !saved) {
+            spdlog::error("sweep {}: could not write its record: {}", id, saved.error().message);
+        }
+    }
+    Json described;
+    {
+        std::lock_guard lock(mutex_);
         entry->runEnded = true;
         described = describe(*entry);
     }

@@ -9,7 +9,9 @@
 // continues at the first point not done. After every point the record is written (sweep_record.h)
 // and then sweep.point goes out; sweep.state marks every change of state. Records found at start
 // that say running are interrupted.
-// Thread-safe: calls come from the io thread, runs from the job runner's.
+// Thread-safe: calls come from the daemon's workers (never the io thread: they write records),
+// runs from the job runner's. mutex_ guards the entries and is never held across a record's
+// write, a plot's drawing or a device call, so that sweep.get and sweep.list never wait for them.
 
 #include <atomic>
 #include <cstdint>
@@ -86,6 +88,9 @@ private:
         std::shared_ptr<std::stop_source> cancel;  // the current run's (null: no run)
         bool runEnded = false;                     // the current run's job has done its work
         std::vector<Reply> waiters;
+        // Serialises this sweep's record writes, which run outside mutex_ so that no read waits
+        // for the disk; each write takes the record as it is then, so the newest state lands last.
+        std::mutex saving;
     };
     struct PointOutcome;
 
@@ -100,7 +105,10 @@ private:
     PointOutcome measurePoint(const std::string& id, std::size_t index, double delayFs,
                               const std::stop_token& cancel, JobContext& job);
     void updateFit(SweepRecord& record) const;  // with mutex_ held
-    void drawPlot(SweepRecord& record) const;   // with mutex_ held
+    // Without mutex_ held: the record as it is now goes to disk (persist), or is drawn and its
+    // plot's path stored in it (drawPlot); neither keeps the lock across the file or the drawing.
+    Status persist(Entry& entry);
+    void drawPlot(Entry& entry);
     void publishState(const Json& described);
 
     SweepSettings settings_;

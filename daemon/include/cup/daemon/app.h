@@ -74,6 +74,11 @@ private:
     // Answers on a reader thread (reads of the disk): the io thread does not wait; −32008 at
     // once when the readers' queue is full.
     Expected<Json> readLater(CallContext& ctx, std::function<Expected<Json>()> work);
+    // Methods that write a record (sweep.start, pause, resume, stop, abort) run on the record
+    // writer: one thread, so that one client's pipelined requests keep their order, and never
+    // the io thread, which must not wait for the disk. `work` answers through the reply it is
+    // handed (at once or later); −32008 at once when the writer's queue is full.
+    Expected<Json> writeLater(CallContext& ctx, std::function<void(Reply)> work);
     // The same for a read of an instrument, with one such read in flight per `key`.
     Expected<Json> readInstrument(CallContext& ctx, std::string key, std::function<Expected<Json>()> work);
 
@@ -93,6 +98,7 @@ private:
     std::unique_ptr<JobRunner> jobs_;
     std::unique_ptr<sweep::SweepManager> sweeps_;
     std::unique_ptr<ReadPool> readers_;
+    std::unique_ptr<ReadPool> recordWriter_;
     std::unique_ptr<CoalescedReads> instrumentReads_;
     std::unique_ptr<Server> server_;
     // Subscriptions' wake-ups come from any thread (the job runner, the lab monitor) and may

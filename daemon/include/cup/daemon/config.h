@@ -36,6 +36,7 @@ struct DaemonConfig {
     std::size_t maxBatch = 100;            // limits.max_batch: elements of one JSON-RPC batch
     std::size_t maxSubscriptions = 64;     // limits.max_subscriptions: topics per connection
     std::size_t jobHistoryBytes = 8u << 20;  // limits.job_history_bytes: ended jobs kept for jobs.get
+    std::size_t shotIndexBytes = 64u << 20;  // limits.shot_index_bytes: shot summaries kept in memory
     std::size_t maxConnections = 64;                 // limits.max_connections
     std::chrono::milliseconds lineTimeout{30000};    // limits.line_timeout_ms: a partial line
     std::chrono::milliseconds idleTimeout{300000};   // limits.idle_timeout_ms: observers; 0 never

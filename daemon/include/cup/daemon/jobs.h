@@ -31,6 +31,19 @@ struct JobContext {
     std::stop_token stop;
     // Progress for jobs.get (the last one is kept), e.g. {stage, iteration, total, residual}.
     std::function<void(const Json&)> progress;
+    // Where afterJob's announcements go; empty: they run at once (a sweep's shots, whose job
+    // goes on after each of them).
+    std::function<void(std::function<void()>)> whenFree;
+
+    // Runs `announce` once the runner is free of this job: an event that tells a client it may
+    // take the next shot must not reach it while this job still holds the instruments.
+    void afterJob(std::function<void()> announce) {
+        if (whenFree) {
+            whenFree(std::move(announce));
+        } else {
+            announce();
+        }
+    }
 };
 
 using JobWork = std::function<Expected<Json>(JobContext&)>;

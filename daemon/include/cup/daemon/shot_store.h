@@ -75,6 +75,9 @@ struct StoreOptions {
     // fsync each file (and its folder) before it counts as saved, so that a power cut cannot
     // leave a renamed but empty *.h5. Tests that write hundreds of files may turn it off.
     bool sync = true;
+    // limits.shot_index_bytes: the summaries kept in memory for shot.get and shot.list; older
+    // shots' summaries are read back from their files (0: all kept).
+    std::size_t summaryBudgetBytes = 64u << 20;
 };
 
 class ShotStore {
@@ -96,11 +99,17 @@ public:
     // letters, digits, '-' and '_' (invalid_params otherwise), and one already stored is
     // invalid_state. summary's "shot_id" and "file" are set here, "time" if it is missing.
     Expected<std::filesystem::path> save(ShotRecord record);
+    // The summary shot.get and shot.list serve for a shot saved by this daemon, replaced by the
+    // one completed after its file was written (its save time); the file keeps its own copy.
+    // False when there is no such shot.
+    bool amendSummary(const std::string& shotId, nlohmann::json summary);
     // recon.run's result: a reconstruction of an existing shot, saved beside it.
     Expected<std::filesystem::path> saveReconstruction(const std::string& shotId,
                                                        ShotRecord record);
 
-    Expected<nlohmann::json> summary(const std::string& shotId) const;  // not_found if none
+    // not_found if none. Reads the shot's file when the index let its summary go.
+    Expected<nlohmann::json> summary(const std::string& shotId) const;
+    bool contains(const std::string& shotId) const;  // from memory only
     // Newest first; `before`: only shots older than that id; limit 0: all of them.
     std::vector<nlohmann::json> list(std::size_t limit,
                                      const std::optional<std::string>& before = std::nullopt) const;
