@@ -6,6 +6,7 @@ add_library(cup_sim STATIC
     src/random_stream.cpp
     src/source_model.cpp
     src/mask_optics.cpp
+    src/mask_affine_optics.cpp
     src/sweep_renderer.cpp
     src/sensor_blur.cpp
     src/sensor_noise.cpp

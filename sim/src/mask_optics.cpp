@@ -6,6 +6,8 @@
 #include <numbers>
 #include <vector>
 
+#include "mask_affine_optics.h"
+
 namespace cup::sim {
 
 namespace {
@@ -73,6 +75,18 @@ core::Image imageMask(const core::Image& nominal, double blurSigmaPx, PixelOffse
         convolveLine(horizontal.data() + j, imaged.data() + j, h, w, alongRows);
     }
     return imaged;
+}
+
+MaskImaging maskImagingOf(const OpticsConfig& optics) {
+    return {optics.maskBlurSigmaPx, optics.maskRegistration, optics.dmdRotation,
+            optics.dmdMagnification};
+}
+
+core::Image imageMask(const core::Image& nominal, const MaskImaging& imaging) {
+    if (imaging.rotation == 0 && imaging.magnification == 1) {
+        return imageMask(nominal, imaging.blurSigmaPx, imaging.registration);
+    }
+    return imageMaskAffine(nominal, imaging);
 }
 
 }  // namespace cup::sim

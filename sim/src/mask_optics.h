@@ -12,4 +12,18 @@ namespace cup::sim {
 
 core::Image imageMask(const core::Image& nominal, double blurSigmaPx, PixelOffset registration);
 
+// How the optics carry the pattern onto the scene grid (world_config.h's optics keys).
+struct MaskImaging {
+    double blurSigmaPx = 0;
+    PixelOffset registration;
+    double rotation = 0;       // rad, counter-clockwise as displayed, about the mask's centre
+    double magnification = 1;  // scene pixels per mirror
+};
+
+MaskImaging maskImagingOf(const OpticsConfig& optics);
+
+// The separable form above when the DMD is neither turned nor magnified (exact and fast), the
+// affine one (mask_affine_optics.h) otherwise.
+core::Image imageMask(const core::Image& nominal, const MaskImaging& imaging);
+
 }  // namespace cup::sim

@@ -99,7 +99,7 @@ World::World(const WorldConfig& config)
       streak_(defaultStreakSettings(config_)) {
     nominalMask_.fill(1.0f);
     imagedMask_ =
-        imageMask(nominalMask_, config_.optics.maskBlurSigmaPx, config_.optics.maskRegistration);
+        imageMask(nominalMask_, maskImagingOf(config_.optics));
 }
 
 Expected<World> World::create(const WorldConfig& config) {
@@ -128,7 +128,7 @@ Status World::setMask(const core::Image& binaryMask) {
     }
     nominalMask_ = binaryMask;
     imagedMask_ =
-        imageMask(nominalMask_, config_.optics.maskBlurSigmaPx, config_.optics.maskRegistration);
+        imageMask(nominalMask_, maskImagingOf(config_.optics));
     return ok();
 }
 

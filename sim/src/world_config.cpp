@@ -19,6 +19,10 @@ constexpr int kMaxSubsteps = 256;
 constexpr double kMaxEllipticity = 0.5;
 constexpr double kMaxBlurSigmaPx = 10;
 constexpr double kMaxOffsetPx = 64;
+// A DMD turned or magnified beyond these is a misbuilt setup, not an alignment error.
+constexpr double kMaxDmdRotationDeg = 45;
+constexpr double kMinDmdMagnification = 0.5;
+constexpr double kMaxDmdMagnification = 2;
 constexpr double kMaxAdu = 65535;
 
 bool finite(double v) { return std::isfinite(v); }
@@ -103,7 +107,11 @@ Status validateOptics(const OpticsConfig& o) {
                          "a blur σ between 0 and 10 px"));
     CUP_TRY(requireRange(o.maskBlurSigmaPx, 0, kMaxBlurSigmaPx, "mask_blur_sigma_px",
                          "a blur σ between 0 and 10 px"));
-    return requireOffset(o.maskRegistration, kMaxOffsetPx, "mask_registration_px");
+    CUP_TRY(requireOffset(o.maskRegistration, kMaxOffsetPx, "mask_registration_px"));
+    CUP_TRY(requireRange(units::radToDeg(o.dmdRotation), -kMaxDmdRotationDeg, kMaxDmdRotationDeg,
+                         "dmd_rotation_deg", "a DMD rotation within ±45°"));
+    return requireRange(o.dmdMagnification, kMinDmdMagnification, kMaxDmdMagnification,
+                        "dmd_magnification", "a DMD magnification between 0.5 and 2");
 }
 
 Status validateSensor(const SensorConfig& s) {
@@ -152,7 +160,7 @@ WorldConfig effectiveConfig(const WorldConfig& config) {
     c.source.petalPhase = 0;
     c.source.randomPetalPhase = false;
     c.source.triggerJitter = 0;
-    c.optics = {0, 0, {}};
+    c.optics = {0, 0, {}, 0, 1};
     c.sensor.photonNoise = false;
     c.sensor.excessNoiseFactor = 1;
     c.sensor.readNoiseE = 0;

@@ -107,6 +107,8 @@ Expected<WorldConfig> parseWorldConfig(const Json& world, const std::string& whe
                                       "sensor_blur_sigma_px",
                                       "mask_blur_sigma_px",
                                       "mask_registration_px",
+                                      "dmd_rotation_deg",
+                                      "dmd_magnification",
                                       "peak_photoelectrons",
                                       "uniform_photoelectrons",
                                       "point_photoelectrons",
@@ -131,6 +133,8 @@ Expected<WorldConfig> parseWorldConfig(const Json& world, const std::string& whe
     CUP_TRY(f.read("sensor_blur_sigma_px", c.optics.sensorBlurSigmaPx, -kAny, kAny));
     CUP_TRY(f.read("mask_blur_sigma_px", c.optics.maskBlurSigmaPx, -kAny, kAny));
     CUP_TRY(readOffset(f, "mask_registration_px", c.optics.maskRegistration));
+    CUP_TRY(readScaled(f, "dmd_rotation_deg", c.optics.dmdRotation, units::degToRad(1.0)));
+    CUP_TRY(f.read("dmd_magnification", c.optics.dmdMagnification, -kAny, kAny));
     CUP_TRY(readSensorAndSweep(f, c));
     if (auto valid = validate(effectiveConfig(c)); !valid) {
         return fail(drivers::prefixField(std::move(valid).error(), where));
@@ -167,6 +171,8 @@ Json worldConfigToJson(const WorldConfig& c) {
         {"sensor_blur_sigma_px", c.optics.sensorBlurSigmaPx},
         {"mask_blur_sigma_px", c.optics.maskBlurSigmaPx},
         {"mask_registration_px", offsetJson(c.optics.maskRegistration)},
+        {"dmd_rotation_deg", units::radToDeg(c.optics.dmdRotation)},
+        {"dmd_magnification", c.optics.dmdMagnification},
         {"peak_photoelectrons", c.sensor.peakPhotoelectrons},
         {"uniform_photoelectrons", c.sensor.uniformPhotoelectrons},
         {"point_photoelectrons", c.sensor.pointPhotoelectrons},

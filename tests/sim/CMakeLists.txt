@@ -7,6 +7,7 @@ cup_add_test_executable(sim_tests sim
         world_sweep_test.cpp
         world_noise_test.cpp
         world_optics_test.cpp
+        world_dmd_affine_test.cpp
         world_source_test.cpp
         world_config_test.cpp
         lab_config_test.cpp

@@ -17,9 +17,10 @@
 //   pushes past the last row is lost, as is anything else beyond the edges (for s = 1 and many
 //   sub-steps, 1/8 of one image row's share at each end). One sub-step: each frame sampled at
 //   its mid time at offset s k, which is core's operator.
-// - Mask: each DMD mirror is a unit square, shifted by the registration error and blurred by
-//   the optics; a scene pixel sees that transmission averaged over its own area (with no blur
-//   and no shift: the nominal mask exactly). Mirrors outside the H × W pattern are off.
+// - Mask: each DMD mirror is a unit square, carried onto the scene grid by the DMD's rotation
+//   and magnification about the mask's centre and the registration shift, and blurred by the
+//   optics; a scene pixel sees that transmission averaged over its own area (with no blur, turn
+//   or shift: the nominal mask exactly). Mirrors outside the H × W pattern are off.
 // - Sensor blur: a sampled, normalised Gaussian on the sensor after the sweep; light blurred
 //   off the sensor is lost.
 // - Randomness: a shot's random draws (jitter, phase, axis, noise) come from counter-based

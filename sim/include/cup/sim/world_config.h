@@ -38,6 +38,8 @@
 // | sensor_blur_sigma_px        | optics.sensorBlurSigmaPx              | 0.6          | 0     |
 // | mask_blur_sigma_px          | optics.maskBlurSigmaPx                | 0.3          | 0     |
 // | mask_registration_px [x, y] | optics.maskRegistration               | [0.2, -0.15] | [0,0] |
+// | dmd_rotation_deg            | optics.dmdRotation (see below)        | 0            | 0     |
+// | dmd_magnification           | optics.dmdMagnification               | 1            | 1     |
 // | peak_photoelectrons         | sensor.peakPhotoelectrons             | 2000         | —     |
 // | uniform_photoelectrons      | sensor.uniformPhotoelectrons          | 20000        | —     |
 // | point_photoelectrons        | sensor.pointPhotoelectrons            | 100000       | —     |
@@ -66,6 +68,10 @@
 // Ellipticity: the round beam is stretched by (1 + ε) along the axis and compressed by
 // 1/(1 + ε) across it (area kept), amplitude and phase alike; the axis is measured
 // counter-clockwise from +x with y up.
+// DMD image (PHYSICS.md, "Beyond the default world"): the pattern as seen on the scene grid is
+// rotated by dmd_rotation_deg (counter-clockwise as displayed, rows downward) and scaled by
+// dmd_magnification (scene pixels per mirror) about the mask's centre, then shifted by
+// mask_registration_px: mirror-plane point q lands at c + t + m R(θ) (q − c).
 // Noise: n ~ Poisson(λ), MCP output ~ Gamma(n/(F−1), F−1) (mean n, variance F·λ overall),
 // times the MCP multiplier, plus Gaussian read noise (e⁻), times the gain, plus the dark offset
 // and its fixed pattern, rounded and clipped to 0..65535. Under `ideal` the frame is the
@@ -121,6 +127,8 @@ struct OpticsConfig {
     double sensorBlurSigmaPx = 0.6;            // Gaussian on the sensor, after the sweep
     double maskBlurSigmaPx = 0.3;              // Gaussian on the DMD's image on the scene grid
     PixelOffset maskRegistration{0.2, -0.15};  // the imaged mask against the nominal one
+    double dmdRotation = 0;                    // rad, counter-clockwise as displayed
+    double dmdMagnification = 1;               // scene pixels per mirror
 };
 
 struct SensorConfig {
