@@ -35,6 +35,7 @@ add_library(cup_core STATIC
     src/analysis/deconvolution.cpp
     src/analysis/imaging_kernel.cpp
     src/analysis/mask_calibration.cpp
+    src/analysis/mask_affine_fit.cpp
     src/analysis/model_fit.cpp
     src/analysis/model_fit_parameters.cpp
     src/analysis/model_fit_input.cpp

@@ -14,6 +14,7 @@ cup_add_test_executable(core_tests unit
         metrics_test.cpp
         rotation_analysis_test.cpp
         calibration_test.cpp
+        mask_affine_calibration_test.cpp
         model_fit_test.cpp
         shot_analysis_test.cpp
         sweep_fit_test.cpp

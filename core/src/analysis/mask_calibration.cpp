@@ -9,10 +9,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cup/core/calibration.h>
+#include <cup/core/units.h>
 
 #include "analysis/deconvolution.h"
 #include "analysis/image_mat.h"
 #include "analysis/imaging_kernel.h"
+#include "analysis/mask_affine_fit.h"
 #include "analysis/otsu_threshold.h"
 #include "analysis/robust_stats.h"
 
@@ -29,6 +31,9 @@ constexpr double kMinSignalVariance = 0.01;
 constexpr int kMaxRegistrationShift = 8;
 constexpr int kImagingKernelRadius = 3;  // holds a blur of σ ≲ 1 px and a sub-pixel shift
 constexpr double kLargeShiftPx = 1.0;
+// At 256 px a turn of 1° moves the mask's corners by 3 px, a 2 % scale its edges by 2.5 px.
+constexpr double kLargeRotationDeg = 1.0;
+constexpr double kLargeScaleError = 0.02;
 constexpr double kPoorCorrelation = 0.5;
 // The imaging kernel's gain against the image's own on−off contrast: ~1.2–1.4 when the nominal
 // mask is what the DMD shows (class medians sit inside the blurred levels), ~0.05 when not.
@@ -150,6 +155,50 @@ double noiseBelowMask(const Image& focus, std::size_t maskRows, std::size_t guar
     return detail::robustStd(unlit);
 }
 
+// The affine map fitted to the deconvolved, normalised mask (started from the fit on the
+// measured image) into `result`, and the nominal mask carried through it with the DMD's blur.
+std::optional<cv::Mat> registerAffine(const cv::Mat& sharp, const cv::Mat& nominalUnit,
+                                      const std::optional<detail::AffineRegistration>& coarse,
+                                      MaskCalibration& result) {
+    if (!coarse) {
+        if (result.blurPxEstimate > 0) {
+            result.warnings.push_back(
+                "the affine registration (rotation, scale) of the measured image did not "
+                "converge: the mask is registered by its shift alone");
+        }
+        return std::nullopt;
+    }
+    auto fine = detail::fitAffineRegistration(sharp, nominalUnit, coarse->map, coarse->sigma);
+    if (!fine) {
+        result.warnings.push_back(
+            "the affine registration of the deconvolved mask did not converge: the mask is "
+            "registered by its shift alone");
+        return std::nullopt;
+    }
+    const detail::AffineMap& m = fine->map;
+    result.affineRegistered = true;
+    result.shiftRowsPx = m.shiftRows;
+    result.shiftColumnsPx = m.shiftColumns;
+    result.rotationDeg = units::radToDeg(m.rotation);
+    result.scaleRows = m.scaleRows;
+    result.scaleColumns = m.scaleColumns;
+    result.shiftStderrRowsPx = fine->stderrs[0];
+    result.shiftStderrColumnsPx = fine->stderrs[1];
+    result.rotationStderrDeg = units::radToDeg(fine->stderrs[2]);
+    result.scaleStderrRows = fine->stderrs[3];
+    result.scaleStderrColumns = fine->stderrs[4];
+    result.registrationResidual = fine->residualRms;
+    // The deconvolved image's σ: the DMD's blur (and what the deconvolution leaves of the
+    // sensor's), which the mask the scene sees carries.
+    const double scale = 0.5 * (m.scaleRows + m.scaleColumns);
+    result.dmdBlurPx = fine->sigma * scale;
+    if (!fine->converged) {
+        result.warnings.push_back("the affine registration stopped before it settled (" +
+                                  std::to_string(fine->iterations) + " iterations)");
+    }
+    return detail::warpNominal(nominalUnit, m, result.dmdBlurPx / scale);
+}
+
 Expected<MaskCalibration> calibrate(const Image& focus, const Image* flat, const Psf& psf,
                                     const Image& nominal, const MaskCalibrationOptions& options) {
     CUP_TRY(validate(focus, flat, psf, nominal));
@@ -239,6 +288,19 @@ Expected<MaskCalibration> calibrate(const Image& focus, const Image* flat, const
                 toString(span) + ", noise " + toString(noise) + "; is the light on?");
     }
     const cv::Mat measured = normalised(image, measuredLevels.levels);
+    // The affine map on the measured image first: a start for the fit on the deconvolved one,
+    // and its σ is the sensor's and the DMD's blur together.
+    std::optional<detail::AffineRegistration> coarse;
+    if (measuredLevels.kernel) {
+        detail::AffineMap start;
+        start.shiftRows = result.shiftRowsPx;
+        start.shiftColumns = result.shiftColumnsPx;
+        if (auto tiles = detail::affineStartFromTiles(measured(maskArea), nominalUnit)) {
+            start = *tiles;
+        }
+        coarse = detail::fitAffineRegistration(measured(maskArea), nominalUnit, start,
+                                               result.blurPxEstimate);
+    }
 
     cv::Mat restored;
     switch (options.method) {
@@ -249,8 +311,13 @@ Expected<MaskCalibration> calibrate(const Image& focus, const Image* flat, const
             const double fill = cv::mean(nominalUnit)[0];
             const double signalVariance = std::max(kMinSignalVariance, fill * (1.0 - fill));
             const double relativeNoise = noise / span;
-            const double maskBlur = std::sqrt(std::max(
-                0.0, result.blurPxEstimate * result.blurPxEstimate - psf.sigmaPx * psf.sigmaPx));
+            // The affine fit's σ where there is one: the imaging kernel's width also holds the
+            // spread of local shifts that a turn or a scale makes across the mask.
+            const double measuredBlur =
+                coarse ? coarse->sigma * 0.5 * (coarse->map.scaleRows + coarse->map.scaleColumns)
+                       : result.blurPxEstimate;
+            const double maskBlur = std::sqrt(
+                std::max(0.0, measuredBlur * measuredBlur - psf.sigmaPx * psf.sigmaPx));
             restored = detail::wienerDeconvolve(measured, kernel,
                                                 relativeNoise * relativeNoise / signalVariance,
                                                 options.shapeWienerByMaskBlur ? maskBlur : 0.0);
@@ -273,8 +340,20 @@ Expected<MaskCalibration> calibrate(const Image& focus, const Image* flat, const
     const Registered sharp = levelsAndRegistration(mask, nominalUnit);
     mask = normalised(mask, sharp.levels);
     if (sharp.kernel) result.residualBlurPx = sharp.kernel->sigma;
+    const std::optional<cv::Mat> registered = registerAffine(mask, nominalUnit, coarse, result);
     if (options.clipToUnit) mask = cv::min(cv::max(mask, 0.0f), 1.0f);
     result.correlationWithNominal = pearson(mask, nominalUnit);
+    if (registered) {
+        result.correlationWithRegistered = pearson(mask, *registered);
+        if (options.source == MaskSource::kRegisteredNominal) {
+            mask = registered->clone();
+            result.source = MaskSource::kRegisteredNominal;
+        }
+    } else if (options.source == MaskSource::kRegisteredNominal) {
+        result.warnings.push_back(
+            "the registered nominal mask was asked for but there is no affine registration: the "
+            "deconvolved image is used");
+    }
     result.mask = detail::toImage(mask);
 
     if (std::hypot(result.shiftRowsPx, result.shiftColumnsPx) > kLargeShiftPx) {
@@ -282,6 +361,17 @@ Expected<MaskCalibration> calibrate(const Image& focus, const Image* flat, const
                                   toString(result.shiftRowsPx) + ", " +
                                   toString(result.shiftColumnsPx) +
                                   ") px (rows, columns): check the DMD-to-sensor alignment");
+    }
+    if (result.affineRegistered && std::abs(result.rotationDeg) > kLargeRotationDeg) {
+        result.warnings.push_back("the mask image is turned by " + toString(result.rotationDeg) +
+                                  "° against the nominal mask: check the DMD's mount");
+    }
+    if (result.affineRegistered &&
+        std::max(std::abs(result.scaleRows - 1), std::abs(result.scaleColumns - 1)) >
+            kLargeScaleError) {
+        result.warnings.push_back("the mask image is scaled by " + toString(result.scaleRows) +
+                                  " (rows) and " + toString(result.scaleColumns) +
+                                  " (columns) pixels per mirror: check the relay's magnification");
     }
     if (result.correlationWithNominal < kPoorCorrelation) {
         result.warnings.push_back("the mask image correlates only " +

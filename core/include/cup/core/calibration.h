@@ -69,6 +69,8 @@ Expected<Psf> estimatePsf(const Image& pointImage);
 // 0.993 / 0.990 / 0.963); none 0.932 / 0.931 / 0.921 (tests/core/calibration_test.cpp).
 enum class Deconvolution { kWiener, kRichardsonLucy, kNone };
 
+enum class MaskSource { kDeconvolved, kRegisteredNominal };
+
 struct MaskCalibrationOptions {
     Deconvolution method = Deconvolution::kWiener;
     // Noise of the focus image (image units, per pixel); ≤ 0: estimated from the unlit rows
@@ -81,6 +83,10 @@ struct MaskCalibrationOptions {
     // Clip the normalised mask to [0, 1]: deconvolution rings a little beyond the two levels,
     // and a mask transmits neither less than nothing nor more than all.
     bool clipToUnit = true;
+    // Which image becomes the calibrated mask: the deconvolved measurement, or the nominal mask
+    // carried through the fitted affine map and blurred by the measured DMD blur (noise-free,
+    // but blind to whatever the map and a Gaussian blur do not describe: a stuck mirror, dust).
+    MaskSource source = MaskSource::kDeconvolved;
 };
 
 struct MaskCalibration {
@@ -97,15 +103,39 @@ struct MaskCalibration {
     double residualBlurPx = 0;
     double correlationWithNominal = 0;  // Pearson, calibrated mask vs nominal as it is
     double noiseStd = 0;                // the focus-image noise used (image units)
+    // The affine registration (PHYSICS.md "Beyond the default world"): mirror-plane point q
+    // lands at c + shift + R(rotation) diag(scaleColumns, scaleRows) (q − c) on the scene grid,
+    // c the mask's centre, rotation counter-clockwise as displayed (rows downward). Fitted to
+    // the deconvolved image; when it is, shiftRowsPx/shiftColumnsPx above are its shift (at the
+    // mask's centre) and no longer the imaging kernel's centroid. Per-axis scale: a DMD tilted
+    // to its illumination, or a relay that is not round, images rows and columns differently.
+    bool affineRegistered = false;
+    double rotationDeg = 0;
+    double scaleRows = 1;
+    double scaleColumns = 1;
+    // Standard errors from the fit's covariance scaled by its residual variance (the residuals
+    // are correlated over the blur, so these are lower bounds).
+    double rotationStderrDeg = 0;
+    double scaleStderrRows = 0;
+    double scaleStderrColumns = 0;
+    double shiftStderrRowsPx = 0;
+    double shiftStderrColumnsPx = 0;
+    double registrationResidual = 0;  // rms of deconvolved − registered model, on−off units
+    // Pearson of the deconvolved image against the nominal mask carried through the fitted map
+    // (and the measured DMD blur): how much of the image the registration explains.
+    double correlationWithRegistered = 0;
+    double dmdBlurPx = 0;  // the DMD imaging blur beyond the sensor's, from the fit (σ, px)
+    MaskSource source = MaskSource::kDeconvolved;  // which image `mask` is
     std::vector<std::string> warnings;
 };
 
 // `focusImage`: dark-subtracted Focus-mode image of the mask, (H + B − 1)×W or H×W; `flatField`:
 // the same with the DMD all on, or null; `nominalMask`: the H×W mask as uploaded (0/1).
 // Errors: sizes that do not fit, non-finite values, a PSF without a kernel, an unlit image or
-// flat field, a mask with one level only. Warnings: a shift beyond 1 px, a correlation with the
-// nominal mask below 0.5 (another mask on the DMD?), no registration, an assumed noise level,
-// mask pixels the flat field leaves unlit.
+// flat field, a mask with one level only. Warnings: a shift beyond 1 px, a rotation beyond 1°,
+// a scale off 1 by more than 2 %, a correlation with the nominal mask below 0.5 (another mask
+// on the DMD?), no registration or no affine fit, an assumed noise level, mask pixels the flat
+// field leaves unlit.
 Expected<MaskCalibration> calibrateMask(const Image& focusImage, const Image* flatField,
                                         const Psf& psf, const Image& nominalMask,
                                         const MaskCalibrationOptions& options = {});
