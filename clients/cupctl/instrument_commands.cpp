@@ -162,7 +162,7 @@ void addCalibrate(CLI::App& app, const std::shared_ptr<Target>& target, int* exi
         {"gain", "sensor gain, MCP excess noise and read noise by photon transfer (calibrate.gain)",
          "frames per lamp level (cupd's default 4)"},
         {"psf", "sensor PSF from a point source (calibrate.psf)", "frames to average (cupd's default 16)"},
-        {"mask", "measured mask image under uniform light (calibrate.mask)",
+        {"mask", "measured mask image under uniform light, registered by rotation, scale and shift (calibrate.mask)",
          "frames to average (cupd's default 16)"}};
     for (const auto& [name, help, framesHelp] : steps) {
         CLI::App* step = calibrate->add_subcommand(name, help);

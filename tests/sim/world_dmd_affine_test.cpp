@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <utility>
 
+#include <cup/core/calibration.h>
 #include <cup/core/mask.h>
 #include <cup/core/units.h>
 #include <cup/sim/lab.h>
@@ -193,6 +195,93 @@ TEST(WorldDmdAffine, ConfigKeysRoundTripAndAreValidated) {
         EXPECT_EQ(bad.error().code, ErrorCode::kInvalidParams);
         EXPECT_NE(bad.error().message.find(key), std::string::npos) << bad.error().message;
     }
+}
+
+// ------------------------------------------------------------------ calibrateMask on the world
+
+// The mean of `frames` Focus-mode frames, dark-subtracted with the world's own offset and
+// pattern (the dark calibration is not what this test is about).
+core::Image focusAverage(const World& world, std::size_t frames, std::uint64_t firstShot) {
+    core::Image mean(world.sensorHeight(), world.sensorWidth());
+    for (std::size_t k = 0; k < frames; ++k) {
+        const Shot shot = test::renderShot(world, firstShot + k);
+        for (std::size_t i = 0; i < mean.height(); ++i) {
+            for (std::size_t j = 0; j < mean.width(); ++j) {
+                const double adu = shot.frame.at(i, j) - world.config().sensor.darkOffsetAdu -
+                                   world.fixedPattern().at(i, j);
+                mean.at(i, j) += static_cast<float>(adu / static_cast<double>(frames));
+            }
+        }
+    }
+    return mean;
+}
+
+double pearson(const core::Image& a, const core::Image& b) {
+    double ma = 0, mb = 0;
+    for (std::size_t p = 0; p < a.size(); ++p) {
+        ma += a.data()[p];
+        mb += b.data()[p];
+    }
+    ma /= static_cast<double>(a.size());
+    mb /= static_cast<double>(b.size());
+    double ab = 0, aa = 0, bb = 0;
+    for (std::size_t p = 0; p < a.size(); ++p) {
+        const double x = a.data()[p] - ma, y = b.data()[p] - mb;
+        ab += x * y;
+        aa += x * x;
+        bb += y * y;
+    }
+    return ab / std::sqrt(aa * bb);
+}
+
+TEST(WorldDmdAffine, SlowMaskCalibrationFindsTheWorldsTurnAndScale) {
+    // The default world at the lamps of config/sim.json (Focus holds the MCP at ×0.01), 16
+    // frames per average as the daemon's start-up calibration takes them.
+    WorldConfig config;
+    config.sensor.uniformPhotoelectrons = 2e6;
+    config.sensor.pointPhotoelectrons = 1e7;
+    config.optics.dmdRotation = units::degToRad(0.5);
+    config.optics.dmdMagnification = 1.01;
+    World world = makeWorld(config);
+    StreakSettings streak = world.streak();
+    streak.mode = StreakMode::kFocus;
+    streak.mcpGain = 0;
+    ASSERT_TRUE(world.setStreak(streak));
+
+    ASSERT_TRUE(world.setIllumination(Illumination::point()));
+    auto psf = core::estimatePsf(focusAverage(world, 16, 0));
+    ASSERT_TRUE(psf) << psf.error().describe();
+    ASSERT_TRUE(world.setIllumination(Illumination::uniform()));
+    const core::Image flat = focusAverage(world, 16, 100);
+    auto mask = core::randomBinaryMask(config.geometry.height, config.geometry.width, 5);
+    ASSERT_TRUE(mask);
+    ASSERT_TRUE(world.setMask(*mask));
+    const core::Image focus = focusAverage(world, 16, 200);
+
+    auto deconvolved = core::calibrateMask(focus, &flat, *psf, *mask);
+    ASSERT_TRUE(deconvolved) << deconvolved.error().describe();
+    core::MaskCalibrationOptions options;
+    options.source = core::MaskSource::kRegisteredNominal;
+    auto registered = core::calibrateMask(focus, &flat, *psf, *mask, options);
+    ASSERT_TRUE(registered) << registered.error().describe();
+    const core::MaskCalibration& c = *deconvolved;
+    const double a = pearson(c.mask, world.imagedMask());
+    const double b = pearson(registered->mask, world.imagedMask());
+    std::printf("rotation %.4f ± %.4f°, scale (%.5f, %.5f) ± (%.5f, %.5f), shift (%.4f, %.4f) px, "
+                "DMD blur %.3f px; against the world's imaged mask: deconvolved %.5f, "
+                "registered nominal %.5f, nominal %.5f\n",
+                c.rotationDeg, c.rotationStderrDeg, c.scaleRows, c.scaleColumns, c.scaleStderrRows,
+                c.scaleStderrColumns, c.shiftRowsPx, c.shiftColumnsPx, c.dmdBlurPx, a, b,
+                pearson(*mask, world.imagedMask()));
+    ASSERT_TRUE(c.affineRegistered);
+    EXPECT_NEAR(c.rotationDeg, 0.5, 0.01);
+    EXPECT_NEAR(c.scaleRows, 1.01, 2e-4);
+    EXPECT_NEAR(c.scaleColumns, 1.01, 2e-4);
+    EXPECT_NEAR(c.shiftRowsPx, -0.15, 0.02);  // mask_registration_px is [x, y]
+    EXPECT_NEAR(c.shiftColumnsPx, 0.2, 0.02);
+    EXPECT_NEAR(c.dmdBlurPx, 0.3, 0.1);
+    EXPECT_GT(a, 0.99);
+    EXPECT_GT(b, 0.99);
 }
 
 }  // namespace CUP_TEST_FILE_SCOPE

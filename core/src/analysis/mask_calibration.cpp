@@ -373,10 +373,15 @@ Expected<MaskCalibration> calibrate(const Image& focus, const Image* flat, const
                                   " (rows) and " + toString(result.scaleColumns) +
                                   " (columns) pixels per mirror: check the relay's magnification");
     }
-    if (result.correlationWithNominal < kPoorCorrelation) {
-        result.warnings.push_back("the mask image correlates only " +
-                                  toString(result.correlationWithNominal) +
-                                  " with the nominal mask: is the right mask displayed?");
+    // Against the registered nominal mask where there is one: a turn of half a degree already
+    // takes the plain correlation of a 256² random mask down to ≈ 0.16.
+    const double likeNominal = result.affineRegistered ? result.correlationWithRegistered
+                                                       : result.correlationWithNominal;
+    if (likeNominal < kPoorCorrelation) {
+        result.warnings.push_back("the mask image correlates only " + toString(likeNominal) +
+                                  " with the nominal mask" +
+                                  (result.affineRegistered ? " (registered)" : "") +
+                                  ": is the right mask displayed?");
     }
     return result;
 }

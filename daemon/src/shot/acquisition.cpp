@@ -331,6 +331,18 @@ Expected<Json> Acquisition::calibrateMask(std::size_t frames, const std::stop_to
     record.shiftColumnsPx = measured->shiftColumnsPx;
     record.blurPxEstimate = measured->blurPxEstimate;
     record.correlationWithNominal = measured->correlationWithNominal;
+    record.affineRegistered = measured->affineRegistered;
+    record.rotationDeg = measured->rotationDeg;
+    record.rotationStderrDeg = measured->rotationStderrDeg;
+    record.scaleRows = measured->scaleRows;
+    record.scaleColumns = measured->scaleColumns;
+    record.scaleStderrRows = measured->scaleStderrRows;
+    record.scaleStderrColumns = measured->scaleStderrColumns;
+    record.shiftStderrRowsPx = measured->shiftStderrRowsPx;
+    record.shiftStderrColumnsPx = measured->shiftStderrColumnsPx;
+    record.dmdBlurPx = measured->dmdBlurPx;
+    record.registrationResidual = measured->registrationResidual;
+    record.correlationWithRegistered = measured->correlationWithRegistered;
     record.warnings = measured->warnings;
     Json result{{"time", record.time},
                 {"frames", record.frames},
@@ -339,6 +351,7 @@ Expected<Json> Acquisition::calibrateMask(std::size_t frames, const std::stop_to
                 {"correlation_with_nominal", record.correlationWithNominal},
                 {"mask_sha256", record.maskSha256},
                 {"warnings", record.warnings}};
+    addMaskRegistration(record, result);
     calibrations_.setMask(std::move(record));
     return result;
 }

@@ -10,6 +10,18 @@ void CalibrationStore::setPsf(PsfCalibration psf) {
     std::lock_guard lock(mutex_);
     psf_ = std::move(psf);
 }
+void addMaskRegistration(const MaskCalibrationRecord& mask, Json& j) {
+    j["registration"] = mask.affineRegistered ? "affine" : "shift";
+    j["rotation_deg"] = mask.rotationDeg;
+    j["rotation_stderr_deg"] = mask.rotationStderrDeg;
+    j["scale"] = {mask.scaleRows, mask.scaleColumns};
+    j["scale_stderr"] = {mask.scaleStderrRows, mask.scaleStderrColumns};
+    j["shift_stderr_px"] = {mask.shiftStderrRowsPx, mask.shiftStderrColumnsPx};
+    j["dmd_blur_px"] = mask.dmdBlurPx;
+    j["registration_residual"] = mask.registrationResidual;
+    j["correlation_with_registered"] = mask.correlationWithRegistered;
+}
+
 void CalibrationStore::setMask(MaskCalibrationRecord mask) {
     std::lock_guard lock(mutex_);
     mask_ = std::move(mask);
@@ -141,6 +153,7 @@ Json CalibrationStore::describe(const std::string& dmdSha256, std::size_t rows,
                      {"why_stale", current ? Json(nullptr)
                                            : Json("the DMD now shows another pattern: run "
                                                   "calibrate.mask again")}};
+        addMaskRegistration(*mask_, j["mask"]);
     } else {
         j["mask"] = nullptr;
     }

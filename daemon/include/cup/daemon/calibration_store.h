@@ -45,8 +45,19 @@ struct MaskCalibrationRecord {
     double shiftRowsPx = 0, shiftColumnsPx = 0;
     double blurPxEstimate = 0;
     double correlationWithNominal = 0;
+    // The affine registration (core::MaskCalibration): rotation, per-axis scale, their errors.
+    bool affineRegistered = false;
+    double rotationDeg = 0, rotationStderrDeg = 0;
+    double scaleRows = 1, scaleColumns = 1, scaleStderrRows = 0, scaleStderrColumns = 0;
+    double shiftStderrRowsPx = 0, shiftStderrColumnsPx = 0;
+    double dmdBlurPx = 0;
+    double registrationResidual = 0;
+    double correlationWithRegistered = 0;
     std::vector<std::string> warnings;
 };
+
+// The record's registration as calibrate.mask and calibration.get show it (API.md), added to `j`.
+void addMaskRegistration(const MaskCalibrationRecord& mask, Json& j);
 
 // Photon transfer (calibrate.gain): the sensor noise the fit weighs the frame by. Good only
 // for the MCP gain it was taken at (the MCP multiplies the signal and its noise).
