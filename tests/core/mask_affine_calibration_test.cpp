@@ -197,6 +197,7 @@ TEST(MaskAffineCalibration, RecoversRotationScaleAndShift) {
         EXPECT_GT(pearson(cal->mask, s.truth), 0.985);
         // Only the 2° turn and the 2 % scale are large enough to warn.
         EXPECT_EQ(hasWarning(*cal, "turned"), std::abs(m.rotationDeg) > 1.0);
+        EXPECT_FALSE(hasWarning(*cal, "right mask")) << "the turn is no sign of another mask";
         EXPECT_EQ(hasWarning(*cal, "scaled"), std::abs(m.scaleColumns - 1) > 0.02);
     }
 }
