@@ -158,11 +158,15 @@ void addCalibrate(CLI::App& app, const std::shared_ptr<Target>& target, int* exi
         const char* frames;
     };
     const Step steps[] = {
-        {"dark", "dark frame with the beam blocked (calibrate.dark)", "frames to average (cupd's default 16)"},
+        {"dark", "dark frame with the beam blocked (calibrate.dark)",
+         "frames to average (cupd's default 16)"},
         {"gain", "sensor gain, MCP excess noise and read noise by photon transfer (calibrate.gain)",
          "frames per lamp level (cupd's default 4)"},
-        {"psf", "sensor PSF from a point source (calibrate.psf)", "frames to average (cupd's default 16)"},
-        {"mask", "measured mask image under uniform light, registered by rotation, scale and shift (calibrate.mask)",
+        {"psf", "sensor PSF from a point source (calibrate.psf)",
+         "frames to average (cupd's default 16)"},
+        {"mask",
+         "measured mask image under uniform light, registered by rotation, scale and shift "
+         "(calibrate.mask)",
          "frames to average (cupd's default 16)"}};
     for (const auto& [name, help, framesHelp] : steps) {
         CLI::App* step = calibrate->add_subcommand(name, help);

@@ -176,7 +176,8 @@ std::vector<double> blurAndAverage(const std::vector<double>& taps) {
     const std::size_t s = kCellsPerPixel;
     std::vector<double> kernel(taps.size() + s - 1, 0.0);
     for (std::size_t b = 0; b < s; ++b) {
-        for (std::size_t n = 0; n < taps.size(); ++n) kernel[b + n] += taps[n] / static_cast<double>(s);
+        for (std::size_t n = 0; n < taps.size(); ++n)
+            kernel[b + n] += taps[n] / static_cast<double>(s);
     }
     return kernel;
 }
@@ -209,7 +210,8 @@ void renderBand(const CellCoverage& coverage, const std::vector<double>& taps, s
         const double* line = cells.data() + r * columns;
         for (long j = 0; j < width; ++j) {
             double sum = 0;
-            for (long t = 0; t < span; ++t) sum += kernel[static_cast<std::size_t>(t)] * line[j * s + t];
+            for (long t = 0; t < span; ++t)
+                sum += kernel[static_cast<std::size_t>(t)] * line[j * s + t];
             across[static_cast<std::size_t>(r * width + j)] = sum;
         }
     }

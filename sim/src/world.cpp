@@ -98,8 +98,7 @@ World::World(const WorldConfig& config)
                                      config_.sensor.fixedPatternRmsAdu, config_.seed)),
       streak_(defaultStreakSettings(config_)) {
     nominalMask_.fill(1.0f);
-    imagedMask_ =
-        imageMask(nominalMask_, maskImagingOf(config_.optics));
+    imagedMask_ = imageMask(nominalMask_, maskImagingOf(config_.optics));
 }
 
 Expected<World> World::create(const WorldConfig& config) {
@@ -127,8 +126,7 @@ Status World::setMask(const core::Image& binaryMask) {
                                     std::string("other values"));
     }
     nominalMask_ = binaryMask;
-    imagedMask_ =
-        imageMask(nominalMask_, maskImagingOf(config_.optics));
+    imagedMask_ = imageMask(nominalMask_, maskImagingOf(config_.optics));
     return ok();
 }
 

@@ -56,7 +56,8 @@ Image onScene(const Image& nominal, const Map& m, double blurPx) {
             const double qy = c + (std::sin(th) * dx + std::cos(th) * dy) / m.scaleRows;
             const long l = std::lround(qx), k = std::lround(qy);
             if (k >= 0 && l >= 0 && k < static_cast<long>(kSize) && l < static_cast<long>(kSize)) {
-                points.at(a, b) = nominal.at(static_cast<std::size_t>(k), static_cast<std::size_t>(l));
+                points.at(a, b) =
+                    nominal.at(static_cast<std::size_t>(k), static_cast<std::size_t>(l));
             }
         }
     }
@@ -86,7 +87,8 @@ Image blurred(const Image& in, double sigma) {
         for (int j = 0; j < w; ++j) {
             double s = 0;
             for (int n = -r; n <= r; ++n) {
-                if (j - n >= 0 && j - n < w) s += taps[static_cast<std::size_t>(n + r)] * in.at(i, j - n);
+                if (j - n >= 0 && j - n < w)
+                    s += taps[static_cast<std::size_t>(n + r)] * in.at(i, j - n);
             }
             across.at(i, j) = static_cast<float>(s);
         }
@@ -95,7 +97,8 @@ Image blurred(const Image& in, double sigma) {
         for (int j = 0; j < w; ++j) {
             double s = 0;
             for (int n = -r; n <= r; ++n) {
-                if (i - n >= 0 && i - n < h) s += taps[static_cast<std::size_t>(n + r)] * across.at(i - n, j);
+                if (i - n >= 0 && i - n < h)
+                    s += taps[static_cast<std::size_t>(n + r)] * across.at(i - n, j);
             }
             out.at(i, j) = static_cast<float>(s);
         }
@@ -150,7 +153,8 @@ Scene scene(const Map& m, double noise, unsigned seed) {
     s.truth = onScene(s.nominal, m, kMaskSigma);
     Image sensor(kSize + kFrames - 1, kSize);
     for (std::size_t i = 0; i < kSize; ++i) {
-        for (std::size_t j = 0; j < kSize; ++j) sensor.at(i, j) = static_cast<float>(kOnLevel * s.truth.at(i, j));
+        for (std::size_t j = 0; j < kSize; ++j)
+            sensor.at(i, j) = static_cast<float>(kOnLevel * s.truth.at(i, j));
     }
     s.focus = blurred(sensor, kSensorSigma);
     std::mt19937 rng(seed + 7);
@@ -178,14 +182,15 @@ TEST(MaskAffineCalibration, RecoversRotationScaleAndShift) {
         const auto cal = calibrateMask(s.focus, nullptr, psf, s.nominal);
         ASSERT_TRUE(cal) << cal.error().describe();
         ASSERT_TRUE(cal->affineRegistered);
-        std::printf("true θ %.3f° s (%.4f, %.4f) t (%.3f, %.3f); fitted θ %.4f ± %.4f° s (%.5f ± "
-                    "%.5f, %.5f ± %.5f) t (%.4f ± %.4f, %.4f ± %.4f) DMD blur %.3f px; residual "
-                    "%.4f; corr with registered %.4f\n",
-                    m.rotationDeg, m.scaleRows, m.scaleColumns, m.shiftRows, m.shiftColumns,
-                    cal->rotationDeg, cal->rotationStderrDeg, cal->scaleRows, cal->scaleStderrRows,
-                    cal->scaleColumns, cal->scaleStderrColumns, cal->shiftRowsPx,
-                    cal->shiftStderrRowsPx, cal->shiftColumnsPx, cal->shiftStderrColumnsPx,
-                    cal->dmdBlurPx, cal->registrationResidual, cal->correlationWithRegistered);
+        std::printf(
+            "true θ %.3f° s (%.4f, %.4f) t (%.3f, %.3f); fitted θ %.4f ± %.4f° s (%.5f ± "
+            "%.5f, %.5f ± %.5f) t (%.4f ± %.4f, %.4f ± %.4f) DMD blur %.3f px; residual "
+            "%.4f; corr with registered %.4f\n",
+            m.rotationDeg, m.scaleRows, m.scaleColumns, m.shiftRows, m.shiftColumns,
+            cal->rotationDeg, cal->rotationStderrDeg, cal->scaleRows, cal->scaleStderrRows,
+            cal->scaleColumns, cal->scaleStderrColumns, cal->shiftRowsPx, cal->shiftStderrRowsPx,
+            cal->shiftColumnsPx, cal->shiftStderrColumnsPx, cal->dmdBlurPx,
+            cal->registrationResidual, cal->correlationWithRegistered);
         EXPECT_NEAR(cal->rotationDeg, m.rotationDeg, 0.02);
         EXPECT_NEAR(cal->scaleRows, m.scaleRows, 1e-3);
         EXPECT_NEAR(cal->scaleColumns, m.scaleColumns, 1e-3);
@@ -216,9 +221,10 @@ TEST(MaskAffineCalibration, ComparesTheDeconvolvedAndTheRegisteredNominalMask) {
         EXPECT_EQ(registered->source, MaskSource::kRegisteredNominal);
         const double a = pearson(deconvolved->mask, s.truth);
         const double b = pearson(registered->mask, s.truth);
-        std::printf("noise %.3f: correlation with the truth: deconvolved %.5f, registered nominal "
-                    "%.5f; nominal as it is %.5f\n",
-                    noise, a, b, pearson(s.nominal, s.truth));
+        std::printf(
+            "noise %.3f: correlation with the truth: deconvolved %.5f, registered nominal "
+            "%.5f; nominal as it is %.5f\n",
+            noise, a, b, pearson(s.nominal, s.truth));
         EXPECT_GT(a, 0.98);
         EXPECT_GT(b, 0.98);
     }

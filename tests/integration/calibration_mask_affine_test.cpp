@@ -19,8 +19,9 @@ constexpr double kRotationDeg = 0.5;
 constexpr double kMagnification = 1.01;
 
 Json turnedDmd() {
-    return {{"sim",
-             {{"world", {{"dmd_rotation_deg", kRotationDeg}, {"dmd_magnification", kMagnification}}}}}};
+    return {
+        {"sim",
+         {{"world", {{"dmd_rotation_deg", kRotationDeg}, {"dmd_magnification", kMagnification}}}}}};
 }
 
 // Ω from eqs. 5-7 through core, independent of the daemon's path.
@@ -45,22 +46,26 @@ struct Outcome {
 };
 
 Outcome shot(RpcClient& client, int l1, int l2, double delayFs, const char* what) {
-    auto s = client.call("shot.acquire", {{"delay_fs", delayFs}, {"save", false}}, milliseconds(300000));
+    auto s =
+        client.call("shot.acquire", {{"delay_fs", delayFs}, {"save", false}}, milliseconds(300000));
     EXPECT_TRUE(s) << (s ? "" : s.error().message);
     if (!s) return {1.0, false, 0};
     const Json& a = (*s)["analysis"];
     const double theory = theoryOmega(l1, l2, delayFs);
     Outcome o;
     // The fit's value whether or not it is trusted: what a nominal mask does to it.
-    const Json& fitted = a["fit_omega_deg_per_ps"].is_number() ? a["fit_omega_deg_per_ps"] : a["omega_deg_per_ps"];
+    const Json& fitted =
+        a["fit_omega_deg_per_ps"].is_number() ? a["fit_omega_deg_per_ps"] : a["omega_deg_per_ps"];
     o.error = (fitted.get<double>() - theory) / std::abs(theory);
     o.trusted = a["method"] == "model-fit";
     o.nominalMask = hasWarning(a, "no current mask calibration");
     o.chi2 = a["fit"]["reduced_chi2"].is_number() ? a["fit"]["reduced_chi2"].get<double>() : NAN;
-    std::printf("%s: l=(%d,%d) δt %+.0f fs, fitted Ω error %+.3f %%, method %s, reduced χ² (ROI) %.3f, reported Ω %.4f vs "
-                "theory %.4f °/ps\n",
-                what, l1, l2, delayFs, 100 * o.error, a["method"].get<std::string>().c_str(), o.chi2,
-                a["omega_deg_per_ps"].get<double>(), theory);
+    std::printf(
+        "%s: l=(%d,%d) δt %+.0f fs, fitted Ω error %+.3f %%, method %s, reduced χ² (ROI) %.3f, "
+        "reported Ω %.4f vs "
+        "theory %.4f °/ps\n",
+        what, l1, l2, delayFs, 100 * o.error, a["method"].get<std::string>().c_str(), o.chi2,
+        a["omega_deg_per_ps"].get<double>(), theory);
     return o;
 }
 

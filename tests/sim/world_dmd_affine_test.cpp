@@ -94,7 +94,10 @@ TEST(WorldDmdAffine, OneMirrorCoversWhatItsRotatedScaledImageCovers) {
                 for (int b = 0; b < kSamples; ++b) {
                     const double x = static_cast<double>(j) - 0.5 + (b + 0.5) / kSamples;
                     const double y = static_cast<double>(i) - 0.5 + (a + 0.5) / kSamples;
-                    inside += insideMirrorImage(map, static_cast<double>(k), static_cast<double>(l), x, y) ? 1 : 0;
+                    inside +=
+                        insideMirrorImage(map, static_cast<double>(k), static_cast<double>(l), x, y)
+                            ? 1
+                            : 0;
                 }
             }
             const double expected = static_cast<double>(inside) / (kSamples * kSamples);
@@ -187,9 +190,9 @@ TEST(WorldDmdAffine, ConfigKeysRoundTripAndAreValidated) {
     EXPECT_EQ(effectiveConfig(c).optics.dmdRotation, 0.0);
     EXPECT_EQ(effectiveConfig(c).optics.dmdMagnification, 1.0);
 
-    for (const auto& [key, value] :
-         {std::pair<std::string, double>{"dmd_rotation_deg", 60.0}, {"dmd_magnification", 0.0},
-          {"dmd_magnification", 3.0}}) {
+    for (const auto& [key, value] : {std::pair<std::string, double>{"dmd_rotation_deg", 60.0},
+                                     {"dmd_magnification", 0.0},
+                                     {"dmd_magnification", 3.0}}) {
         auto bad = parseWorldConfig(nlohmann::json{{key, value}}, "sim.world");
         ASSERT_FALSE(bad) << key;
         EXPECT_EQ(bad.error().code, ErrorCode::kInvalidParams);
@@ -267,12 +270,13 @@ TEST(WorldDmdAffine, SlowMaskCalibrationFindsTheWorldsTurnAndScale) {
     const core::MaskCalibration& c = *deconvolved;
     const double a = pearson(c.mask, world.imagedMask());
     const double b = pearson(registered->mask, world.imagedMask());
-    std::printf("rotation %.4f ± %.4f°, scale (%.5f, %.5f) ± (%.5f, %.5f), shift (%.4f, %.4f) px, "
-                "DMD blur %.3f px; against the world's imaged mask: deconvolved %.5f, "
-                "registered nominal %.5f, nominal %.5f\n",
-                c.rotationDeg, c.rotationStderrDeg, c.scaleRows, c.scaleColumns, c.scaleStderrRows,
-                c.scaleStderrColumns, c.shiftRowsPx, c.shiftColumnsPx, c.dmdBlurPx, a, b,
-                pearson(*mask, world.imagedMask()));
+    std::printf(
+        "rotation %.4f ± %.4f°, scale (%.5f, %.5f) ± (%.5f, %.5f), shift (%.4f, %.4f) px, "
+        "DMD blur %.3f px; against the world's imaged mask: deconvolved %.5f, "
+        "registered nominal %.5f, nominal %.5f\n",
+        c.rotationDeg, c.rotationStderrDeg, c.scaleRows, c.scaleColumns, c.scaleStderrRows,
+        c.scaleStderrColumns, c.shiftRowsPx, c.shiftColumnsPx, c.dmdBlurPx, a, b,
+        pearson(*mask, world.imagedMask()));
     ASSERT_TRUE(c.affineRegistered);
     EXPECT_NEAR(c.rotationDeg, 0.5, 0.01);
     EXPECT_NEAR(c.scaleRows, 1.01, 2e-4);

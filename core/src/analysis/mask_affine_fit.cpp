@@ -12,10 +12,10 @@ namespace cup::core::detail {
 
 namespace {
 
-constexpr int kUpsample = 4;      // fine cells per mirror: the bilinear resampling's own
-                                  // smoothing is then (1/4)²/6 mirror², below 1 % of σ²
-constexpr int kPadMirrors = 12;   // off mirrors around the pattern: room for shifts and turns
-constexpr int kBorderPx = 3;      // pixels left out at the image's edges (blur from outside)
+constexpr int kUpsample = 4;     // fine cells per mirror: the bilinear resampling's own
+                                 // smoothing is then (1/4)²/6 mirror², below 1 % of σ²
+constexpr int kPadMirrors = 12;  // off mirrors around the pattern: room for shifts and turns
+constexpr int kBorderPx = 3;     // pixels left out at the image's edges (blur from outside)
 constexpr int kTilesPerSide = 4;
 constexpr int kMaxTileSide = 64;
 constexpr int kMinTileSide = 24;
@@ -61,8 +61,7 @@ public:
         const cv::Mat dy = dx.t();
         cv::filter2D(value_, dx_, CV_32F, dx, cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
         cv::filter2D(value_, dy_, CV_32F, dy, cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
-        cv::Laplacian(value_, laplacian_, CV_32F, 1, kUpsample * kUpsample, 0,
-                      cv::BORDER_CONSTANT);
+        cv::Laplacian(value_, laplacian_, CV_32F, 1, kUpsample * kUpsample, 0, cv::BORDER_CONSTANT);
     }
 
     // `withDerivatives` false: the value only.

@@ -316,8 +316,8 @@ Expected<MaskCalibration> calibrate(const Image& focus, const Image* flat, const
             const double measuredBlur =
                 coarse ? coarse->sigma * 0.5 * (coarse->map.scaleRows + coarse->map.scaleColumns)
                        : result.blurPxEstimate;
-            const double maskBlur = std::sqrt(
-                std::max(0.0, measuredBlur * measuredBlur - psf.sigmaPx * psf.sigmaPx));
+            const double maskBlur =
+                std::sqrt(std::max(0.0, measuredBlur * measuredBlur - psf.sigmaPx * psf.sigmaPx));
             restored = detail::wienerDeconvolve(measured, kernel,
                                                 relativeNoise * relativeNoise / signalVariance,
                                                 options.shapeWienerByMaskBlur ? maskBlur : 0.0);
@@ -366,22 +366,20 @@ Expected<MaskCalibration> calibrate(const Image& focus, const Image* flat, const
         result.warnings.push_back("the mask image is turned by " + toString(result.rotationDeg) +
                                   "° against the nominal mask: check the DMD's mount");
     }
-    if (result.affineRegistered &&
-        std::max(std::abs(result.scaleRows - 1), std::abs(result.scaleColumns - 1)) >
-            kLargeScaleError) {
+    if (result.affineRegistered && std::max(std::abs(result.scaleRows - 1),
+                                            std::abs(result.scaleColumns - 1)) > kLargeScaleError) {
         result.warnings.push_back("the mask image is scaled by " + toString(result.scaleRows) +
                                   " (rows) and " + toString(result.scaleColumns) +
                                   " (columns) pixels per mirror: check the relay's magnification");
     }
     // Against the registered nominal mask where there is one: a turn of half a degree already
     // takes the plain correlation of a 256² random mask down to ≈ 0.16.
-    const double likeNominal = result.affineRegistered ? result.correlationWithRegistered
-                                                       : result.correlationWithNominal;
+    const double likeNominal =
+        result.affineRegistered ? result.correlationWithRegistered : result.correlationWithNominal;
     if (likeNominal < kPoorCorrelation) {
-        result.warnings.push_back("the mask image correlates only " + toString(likeNominal) +
-                                  " with the nominal mask" +
-                                  (result.affineRegistered ? " (registered)" : "") +
-                                  ": is the right mask displayed?");
+        result.warnings.push_back(
+            "the mask image correlates only " + toString(likeNominal) + " with the nominal mask" +
+            (result.affineRegistered ? " (registered)" : "") + ": is the right mask displayed?");
     }
     return result;
 }
