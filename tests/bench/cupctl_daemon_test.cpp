@@ -681,6 +681,8 @@ TEST(CupctlCommands, Calibrate) {
                                        {"frames", 16},
                                        {"shift_px", {0.25, -0.5}},
                                        {"blur_px_estimate", 1.2},
+                                       {"rotation_deg", 0.5},
+                                       {"scale", {1.01, 1.02}},
                                        {"correlation_with_nominal", 0.93}});
     auto dark = cupctl(server, "calibrate dark --frames 8");
     ASSERT_EQ(dark.exitCode, 0) << dark.err;
@@ -690,6 +692,8 @@ TEST(CupctlCommands, Calibrate) {
     ASSERT_EQ(mask.exitCode, 0) << mask.err;
     EXPECT_EQ(server.lastParams("calibrate.mask"), Json::object());
     EXPECT_TRUE(contains(mask.out, "shift_px                  [0.25, -0.5]\n")) << mask.out;
+    EXPECT_TRUE(contains(mask.out, "rotation_deg              0.5\n")) << mask.out;
+    EXPECT_TRUE(contains(mask.out, "scale                     [1.01, 1.02]\n")) << mask.out;
     server.onResult("calibrate.gain", {{"gain_adu_per_e", 0.5}, {"excess_noise_factor", 1.5}});
     auto gain = cupctl(server, "calibrate gain --frames 3");
     ASSERT_EQ(gain.exitCode, 0) << gain.err;

@@ -98,7 +98,9 @@ struct MaskCalibration {
     double shiftRowsPx = 0;
     double shiftColumnsPx = 0;
     // rms width of K per axis for the measured image (sensor and DMD blur together, plus the
-    // spread a sub-pixel shift's interpolation adds), and for the deconvolved mask (≈ DMD blur).
+    // spread a sub-pixel shift's interpolation adds, and under a turn or scale the spread of the
+    // local shifts: 1.2 px at 0.5° and 1 % on 256²), and for the deconvolved mask (≈ DMD blur).
+    // dmdBlurPx below is the affine fit's, free of that spread.
     double blurPxEstimate = 0;
     double residualBlurPx = 0;
     double correlationWithNominal = 0;  // Pearson, calibrated mask vs nominal as it is
@@ -114,7 +116,8 @@ struct MaskCalibration {
     double scaleRows = 1;
     double scaleColumns = 1;
     // Standard errors from the fit's covariance scaled by its residual variance (the residuals
-    // are correlated over the blur, so these are lower bounds).
+    // are correlated over the blur, so these may understate; on the simulated lab the errors
+    // against the world's values were within 1.5 of them).
     double rotationStderrDeg = 0;
     double scaleStderrRows = 0;
     double scaleStderrColumns = 0;
