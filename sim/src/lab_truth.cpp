@@ -25,6 +25,8 @@ const char* illuminationName(IlluminationKind kind) {
             return "dark";
         case IlluminationKind::kFlat:
             return "flat";
+        case IlluminationKind::kPulseTrain:
+            return "pulse_train";
     }
     return "unknown";
 }
@@ -53,6 +55,7 @@ Json shotJson(const ShotTruth& t) {
         {"omega_deg_per_ps", radPerSecondToDegPerPs(t.omega)},
         {"petal_phase_deg", units::radToDeg(t.petalPhase)},
         {"pulse_centre_ps", secondsToPs(t.pulseCentre)},
+        {"sweep_speed_error", t.sweepSpeedError},
         {"ellipticity", t.ellipticity},
         {"ellipticity_axis_deg", units::radToDeg(t.ellipticityAxis)},
         {"arm1_centre_px", Json::array({t.arm1CentreColumn, t.arm1CentreRow})},
@@ -105,7 +108,14 @@ Json SimLab::truth() const {
             {"illumination",
              {{"kind", illuminationName(light.kind)},
               {"point_px", Json::array({light.pointColumn, light.pointRow})},
-              {"flat_photoelectrons", light.flatPhotoelectrons}}},
+              {"flat_photoelectrons", light.flatPhotoelectrons},
+              {"pulse_spacing_ps", secondsToPs(light.pulseSpacing)},
+              {"pulse_photoelectrons", light.pulsePhotoelectrons}}},
+            {"sweep",
+             {{"sweep_speed_error", c.sweep.speedError},
+              {"sweep_nonlinearity", c.sweep.nonlinearity},
+              {"sweep_jitter_rel", c.sweep.jitterRel},
+              {"focus_row_offset_px", c.sweep.focusRowOffsetPx}}},
             {"dmd",
              {{"displaying", lab.dmd->displayedPattern().has_value()},
               {"mask_origin", Json::array({lab.origin.row, lab.origin.column})},

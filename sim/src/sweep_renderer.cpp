@@ -85,8 +85,18 @@ void integrate(const std::array<const core::Image*, N>& basis, std::size_t used,
 
 }  // namespace
 
+double sweepRowsBeyondNominal(const SweepDistortion& distortion, std::size_t frames,
+                              double frameInterval, double shear, double time) {
+    const double window = static_cast<double>(frames) * frameInterval;
+    const double speed = shear / frameInterval;  // nominal rows per second
+    const double span = speed * (1 + distortion.speedError) * window;
+    const double edge = 2 * time / window;
+    return distortion.focusRowOffset + distortion.speedError * speed * time +
+           distortion.nonlinearity * (span / 2) * edge * edge;
+}
+
 std::vector<SubStep> operateSubSteps(std::size_t frames, double frameInterval, double shear,
-                                     int substeps) {
+                                     int substeps, const SweepDistortion& distortion) {
     std::vector<SubStep> steps;
     steps.reserve(frames * static_cast<std::size_t>(substeps));
     const double firstMidTime = -(static_cast<double>(frames) - 1.0) / 2.0 * frameInterval;
@@ -96,8 +106,10 @@ std::vector<SubStep> operateSubSteps(std::size_t frames, double frameInterval, d
             // Position within the frame, in frames: 0 at its mid time, ±1/2 at its edges.
             const double within = substeps == 1 ? 0.0 : (m + 0.5) * share - 0.5;
             const double framePosition = static_cast<double>(k) + within;
-            steps.push_back(
-                {firstMidTime + framePosition * frameInterval, shear * framePosition, share});
+            const double time = firstMidTime + framePosition * frameInterval;
+            const double beyond =
+                sweepRowsBeyondNominal(distortion, frames, frameInterval, shear, time);
+            steps.push_back({time, shear * framePosition + beyond, share});
         }
     }
     return steps;

@@ -30,10 +30,25 @@ struct SubStep {
     double weight = 0;
 };
 
+// How the tube's sweep departs from the nominal one (world_config.h, PHYSICS.md "Beyond the
+// default world"): all zero is the nominal sweep.
+struct SweepDistortion {
+    double speedError = 0;      // e
+    double nonlinearity = 0;    // η
+    double focusRowOffset = 0;  // rows
+};
+
+// Rows the distorted sweep puts light arriving at `time` (s from the window's centre) below
+// the nominal sweep's s·(t/Δt_f + (B−1)/2): d + e v t + η (R/2)(2t/T)², v = s/Δt_f,
+// T = B Δt_f, R = v(1 + e)T. Exactly 0 for the nominal sweep.
+double sweepRowsBeyondNominal(const SweepDistortion& distortion, std::size_t frames,
+                              double frameInterval, double shear, double time);
+
 // Operate mode: frame k spans offsets [s k − s/2, s k + s/2] and times around
-// (k − (B−1)/2) Δt_f; `substeps` mid-points each. One sub-step = each frame's mid time.
+// (k − (B−1)/2) Δt_f; `substeps` mid-points each. One sub-step = each frame's mid time. The
+// offsets carry `distortion` (the times are the true ones: the sweep lasts T either way).
 std::vector<SubStep> operateSubSteps(std::size_t frames, double frameInterval, double shear,
-                                     int substeps);
+                                     int substeps, const SweepDistortion& distortion = {});
 
 // sensor = Σ_q shift(Σ_b weights_qb · basis_b, rowOffset_q). All basis images share one shape
 // (H × W, W = sensor width); 1 to 4 of them.

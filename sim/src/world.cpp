@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,13 @@ ShotDraws drawShot(std::uint64_t seed, std::uint64_t shotIndex) {
     d.phase = random.uniform();
     d.axis = random.uniform();
     return d;
+}
+
+// The shot's sweep speed error: its own stream, so that the three draws above keep their values.
+double drawSweepSpeedError(const WorldConfig& config, std::uint64_t shotIndex) {
+    if (config.sweep.jitterRel == 0) return config.sweep.speedError;
+    RandomStream random(config.seed, RandomPurpose::kShot, shotIndex, 1);
+    return config.sweep.speedError + config.sweep.jitterRel * random.normal();
 }
 
 float peakOf(const core::Image& image) {
@@ -162,7 +170,17 @@ Status World::setIllumination(const Illumination& illumination) {
         return Error::invalidParams("level", "a flat lamp level of 0 to 1e9 photoelectrons",
                                     illumination.flatPhotoelectrons);
     }
-    if (illumination.kind == IlluminationKind::kPoint) {
+    if (illumination.kind == IlluminationKind::kPulseTrain &&
+        !(std::isfinite(illumination.pulseSpacing) && illumination.pulseSpacing >= 1e-13 &&
+          illumination.pulseSpacing <= 1e-9 && std::isfinite(illumination.pulsePhotoelectrons) &&
+          illumination.pulsePhotoelectrons >= 0 && illumination.pulsePhotoelectrons <= 1e9)) {
+        return Error::invalidParams(
+            "pulse_spacing_ps",
+            "an etalon spacing of 0.1 to 1000 ps and 0 to 1e9 photoelectrons per pulse",
+            units::secondsToPs(illumination.pulseSpacing));
+    }
+    if (illumination.kind == IlluminationKind::kPoint ||
+        illumination.kind == IlluminationKind::kPulseTrain) {
         const double maxColumn = static_cast<double>(config_.geometry.width - 1);
         const double maxRow = static_cast<double>(config_.geometry.height - 1);
         const bool defaulted = illumination.pointColumn < 0 && illumination.pointRow < 0;
@@ -213,6 +231,7 @@ ShotPlan planShot(const WorldConfig& config, const StreakSettings& streak,
     t.omega = t.beat / (src.l1 - src.l2);
     t.petalPhase = src.randomPetalPhase ? 2.0 * std::numbers::pi * draws.phase : src.petalPhase;
     t.pulseCentre = src.triggerJitter * draws.jitter;
+    t.sweepSpeedError = drawSweepSpeedError(config, shotIndex);
     t.ellipticity = src.ellipticity;
     // An ellipse repeats after half a turn.
     t.ellipticityAxis =
@@ -234,13 +253,32 @@ ShotPlan planShot(const WorldConfig& config, const StreakSettings& streak,
     return plan;
 }
 
+SweepDistortion sweepDistortion(const WorldConfig& config, const ShotTruth& truth) {
+    return {truth.sweepSpeedError, config.sweep.nonlinearity, config.sweep.focusRowOffsetPx};
+}
+
+// Where the sweep puts light arriving at `time` (s from the window's centre), rows below the
+// Focus-mode image; nullopt outside the window (the tube records nothing then).
+std::optional<double> sweepRowOffset(const WorldConfig& config, const ShotTruth& truth,
+                                     double time) {
+    const WorldGeometry& g = config.geometry;
+    const double frames = static_cast<double>(g.frames);
+    const double half = frames / 2 * truth.frameInterval;
+    if (!(time >= -half && time < half)) return std::nullopt;
+    const double s = g.shearPixelsPerFrame;
+    const double nominal = s * (time / truth.frameInterval + (frames - 1) / 2);
+    return nominal + sweepRowsBeyondNominal(sweepDistortion(config, truth), g.frames,
+                                            truth.frameInterval, s, time);
+}
+
 // The Operate-mode sweep of a scene with time-dependent weights `weightsAt(t)`.
 template <typename WeightsAt>
-std::vector<SweepSample> operateSamples(const WorldConfig& config, double frameInterval,
+std::vector<SweepSample> operateSamples(const WorldConfig& config, const ShotTruth& truth,
                                         WeightsAt weightsAt) {
     const WorldGeometry& g = config.geometry;
-    const std::vector<SubStep> steps = operateSubSteps(
-        g.frames, frameInterval, g.shearPixelsPerFrame, config.sweep.substepsPerFrame);
+    const std::vector<SubStep> steps =
+        operateSubSteps(g.frames, truth.frameInterval, g.shearPixelsPerFrame,
+                        config.sweep.substepsPerFrame, sweepDistortion(config, truth));
     std::vector<SweepSample> samples;
     samples.reserve(steps.size());
     for (const SubStep& step : steps) {
@@ -283,7 +321,7 @@ double exposeLightSpring(const WorldConfig& config, const ShotPlan& plan,
     const double frameInterval = plan.truth.frameInterval;
     // The photon budget is set on the Operate-mode image of this very shot.
     const std::vector<SweepSample> samples =
-        operateSamples(config, frameInterval, [&](double t) { return plan.timing.weights(t); });
+        operateSamples(config, plan.truth, [&](double t) { return plan.timing.weights(t); });
     integrateSweep(images, samples, photoelectrons);
     blurSensor(photoelectrons, config.optics.sensorBlurSigmaPx);
     const float peak = peakOf(photoelectrons);
@@ -298,13 +336,29 @@ double exposeLightSpring(const WorldConfig& config, const ShotPlan& plan,
     return photonScale;
 }
 
-// The uniform, flat and point lamps: constant in time, so their count spreads evenly over the sweep
+// The etalon's pulses inside the window, each an instant of unit weight (so that the scale is
+// per pulse), at the shot's trigger jitter plus whole spacings.
+std::vector<SweepSample> pulseTrainSamples(const WorldConfig& config, const ShotTruth& truth,
+                                           double spacing) {
+    const double half = static_cast<double>(config.geometry.frames) / 2 * truth.frameInterval;
+    std::vector<SweepSample> samples;
+    const auto first = static_cast<long>(std::ceil((-half - truth.pulseCentre) / spacing));
+    for (long k = first;; ++k) {
+        const double time = truth.pulseCentre + static_cast<double>(k) * spacing;
+        if (time >= half) break;
+        if (auto row = sweepRowOffset(config, truth, time)) samples.push_back({*row, {1.0}});
+    }
+    return samples;
+}
+
+// The uniform, flat and point lamps (and the etalon's pulses): constant in time, so their count spreads evenly over the sweep
 // window (Operate) or all lands at the start position (Focus).
 double exposeLamp(const WorldConfig& config, const Illumination& illumination,
-                  const core::Image& imagedMask, bool focus, double frameInterval,
+                  const core::Image& imagedMask, bool focus, const ShotTruth& truth,
                   core::Image& photoelectrons) {
     const WorldGeometry& g = config.geometry;
-    const bool point = illumination.kind == IlluminationKind::kPoint;
+    const bool train = illumination.kind == IlluminationKind::kPulseTrain;
+    const bool point = illumination.kind == IlluminationKind::kPoint || train;
     core::Image scene = imagedMask;
     if (point) {
         const double column = illumination.pointColumn < 0 ? static_cast<double>(g.width / 2)
@@ -317,12 +371,15 @@ double exposeLamp(const WorldConfig& config, const Illumination& illumination,
     const core::Image* image = &scene;
     const double share = 1.0 / static_cast<double>(g.frames);
     const std::vector<SweepSample> samples =
-        focus ? std::vector<SweepSample>{SweepSample{0.0, {1.0}}}
-              : operateSamples(config, frameInterval,
-                               [&](double) { return std::array<double, 1>{share}; });
+        focus   ? std::vector<SweepSample>{SweepSample{0.0, {1.0}}}
+        : train ? pulseTrainSamples(config, truth, illumination.pulseSpacing)
+                : operateSamples(config, truth,
+                                 [&](double) { return std::array<double, 1>{share}; });
     integrateSweep(std::span(&image, 1), samples, photoelectrons);
     blurSensor(photoelectrons, config.optics.sensorBlurSigmaPx);
-    const double photonScale = point ? config.sensor.pointPhotoelectrons
+    const double photonScale = train && illumination.pulsePhotoelectrons > 0
+                                   ? illumination.pulsePhotoelectrons
+                               : point ? config.sensor.pointPhotoelectrons
                                : illumination.kind == IlluminationKind::kFlat
                                    ? illumination.flatPhotoelectrons
                                    : config.sensor.uniformPhotoelectrons;
@@ -346,8 +403,9 @@ Expected<Shot> World::render(std::uint64_t shotIndex) const {
             case IlluminationKind::kUniform:
             case IlluminationKind::kPoint:
             case IlluminationKind::kFlat:
-                photonScale = exposeLamp(config_, illumination_, imagedMask_, focus,
-                                         plan.truth.frameInterval, photoelectrons);
+            case IlluminationKind::kPulseTrain:
+                photonScale = exposeLamp(config_, illumination_, imagedMask_, focus, plan.truth,
+                                         photoelectrons);
                 break;
             case IlluminationKind::kDark:
                 break;

@@ -135,6 +135,15 @@ Status validateSweep(const SweepConfig& s) {
     }
     CUP_TRY(requireRange(s.mcpGainStepsPerDecade, 1, 1e6, "mcp_gain_steps_per_decade",
                          "at least 1 gain step per decade"));
+    // Beyond these the sweep is no longer a streak camera's (a fifth off, or folding back).
+    CUP_TRY(requireRange(s.speedError, -0.2, 0.2, "sweep_speed_error",
+                         "a relative sweep speed error within ±0.2"));
+    CUP_TRY(requireRange(s.nonlinearity, -0.2, 0.2, "sweep_nonlinearity",
+                         "a nonlinearity within ±0.2 (the sweep stays monotonic)"));
+    CUP_TRY(requireRange(s.jitterRel, 0, 0.05, "sweep_jitter_rel",
+                         "a shot-to-shot rms of the speed error between 0 and 0.05"));
+    CUP_TRY(requireRange(s.focusRowOffsetPx, -64, 64, "focus_row_offset_px",
+                         "a Focus-to-Operate row offset within ±64 rows"));
     return ok();
 }
 
@@ -160,6 +169,10 @@ WorldConfig effectiveConfig(const WorldConfig& config) {
     c.sensor.fixedPatternRmsAdu = 0;
     c.sensor.gainAduPerE = 1;
     c.sweep.substepsPerFrame = 1;
+    c.sweep.speedError = 0;
+    c.sweep.nonlinearity = 0;
+    c.sweep.jitterRel = 0;
+    c.sweep.focusRowOffsetPx = 0;
     return c;
 }
 

@@ -72,7 +72,11 @@ Status readSensorAndSweep(const ConfigFields& f, WorldConfig& c) {
     CUP_TRY(f.read("gain_adu_per_e", s.gainAduPerE, -kAny, kAny));
     CUP_TRY(f.read("sweep_substeps", c.sweep.substepsPerFrame, -kAnyCount, kAnyCount));
     CUP_TRY(f.read("mcp_gain_reference", c.sweep.mcpGainReference, -kAnyCount, kAnyCount));
-    return f.read("mcp_gain_steps_per_decade", c.sweep.mcpGainStepsPerDecade, -kAny, kAny);
+    CUP_TRY(f.read("mcp_gain_steps_per_decade", c.sweep.mcpGainStepsPerDecade, -kAny, kAny));
+    CUP_TRY(f.read("sweep_speed_error", c.sweep.speedError, -kAny, kAny));
+    CUP_TRY(f.read("sweep_nonlinearity", c.sweep.nonlinearity, -kAny, kAny));
+    CUP_TRY(f.read("sweep_jitter_rel", c.sweep.jitterRel, -kAny, kAny));
+    return f.read("focus_row_offset_px", c.sweep.focusRowOffsetPx, -kAny, kAny);
 }
 
 Json offsetJson(const PixelOffset& o) { return Json::array({o.x, o.y}); }
@@ -118,7 +122,11 @@ Expected<WorldConfig> parseWorldConfig(const Json& world, const std::string& whe
                                       "gain_adu_per_e",
                                       "sweep_substeps",
                                       "mcp_gain_reference",
-                                      "mcp_gain_steps_per_decade"});
+                                      "mcp_gain_steps_per_decade",
+                                      "sweep_speed_error",
+                                      "sweep_nonlinearity",
+                                      "sweep_jitter_rel",
+                                      "focus_row_offset_px"});
     if (!opened) return fail(std::move(opened).error());
     const ConfigFields& f = *opened;
     WorldConfig c;
@@ -179,6 +187,10 @@ Json worldConfigToJson(const WorldConfig& c) {
         {"sweep_substeps", c.sweep.substepsPerFrame},
         {"mcp_gain_reference", c.sweep.mcpGainReference},
         {"mcp_gain_steps_per_decade", c.sweep.mcpGainStepsPerDecade},
+        {"sweep_speed_error", c.sweep.speedError},
+        {"sweep_nonlinearity", c.sweep.nonlinearity},
+        {"sweep_jitter_rel", c.sweep.jitterRel},
+        {"focus_row_offset_px", c.sweep.focusRowOffsetPx},
     };
 }
 

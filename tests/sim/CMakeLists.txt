@@ -5,6 +5,7 @@ cup_add_test_executable(sim_tests sim
         protocol_manual_test.cpp
         world_test.cpp
         world_sweep_test.cpp
+        world_sweep_errors_test.cpp
         world_noise_test.cpp
         world_optics_test.cpp
         world_source_test.cpp

@@ -12,6 +12,10 @@ enum class IlluminationKind {
     kPoint,        // a point-like lamp, constant in time: the sensor PSF (Focus mode)
     kDark,         // nothing: dark offset, fixed pattern and read noise only
     kFlat,         // the flat lamp dialled to a level: photon transfer (Operate mode)
+    // An etalon's pulse train: a point spot of short pulses (each ≪ a frame: one instant),
+    // `pulseSpacing` apart, arriving at t_p + k·spacing for every integer k, t_p the shot's
+    // trigger jitter; those inside the sweep window are recorded. Time-axis calibration.
+    kPulseTrain,
 };
 
 struct Illumination {
@@ -23,6 +27,10 @@ struct Illumination {
     // The flat lamp's level: expected photoelectrons per scene pixel at the photocathode, over
     // the exposure (Focus) or the sweep window (Operate), as uniform_photoelectrons is.
     double flatPhotoelectrons = 0;
+    // The pulse train: the etalon's round-trip time (s) and the photoelectrons of each pulse
+    // (0 → point_photoelectrons). In Focus mode the spot with one pulse's count.
+    double pulseSpacing = 0;
+    double pulsePhotoelectrons = 0;
 
     static Illumination lightSpring() { return {}; }
     static Illumination uniform() { return {IlluminationKind::kUniform}; }
@@ -32,6 +40,10 @@ struct Illumination {
     }
     static Illumination flat(double photoelectrons) {
         return {IlluminationKind::kFlat, -1, -1, photoelectrons};
+    }
+    static Illumination pulseTrain(double spacing, double photoelectronsPerPulse = 0,
+                                   double column = -1, double row = -1) {
+        return {IlluminationKind::kPulseTrain, column, row, 0, spacing, photoelectronsPerPulse};
     }
 };
 

@@ -56,6 +56,7 @@ struct ShotTruth {
     double omega = 0;           // Ω = δω / (l1 − l2), rad/s, > 0 counter-clockwise (y up)
     double petalPhase = 0;      // φ at the pulse peak, rad
     double pulseCentre = 0;     // t_p against the window centre (trigger jitter), s
+    double sweepSpeedError = 0;  // e of this shot: sweep_speed_error plus its jitter
     double ellipticity = 0;
     double ellipticityAxis = 0;  // rad, counter-clockwise from +x (y up)
     double arm1CentreColumn = 0, arm1CentreRow = 0;

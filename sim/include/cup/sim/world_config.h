@@ -50,9 +50,18 @@
 // | sweep_substeps              | sweep.substepsPerFrame                | 8            | 1     |
 // | mcp_gain_reference          | sweep.mcpGainReference                | 40           | —     |
 // | mcp_gain_steps_per_decade   | sweep.mcpGainStepsPerDecade           | 20           | —     |
+// | sweep_speed_error           | sweep.speedError (e, relative)        | 0            | 0     |
+// | sweep_nonlinearity          | sweep.nonlinearity (η)                | 0            | 0     |
+// | sweep_jitter_rel            | sweep.jitterRel (rms of e per shot)   | 0            | 0     |
+// | focus_row_offset_px         | sweep.focusRowOffsetPx (rows, down)   | 0            | 0     |
 //
 // (*) The default streak time range is frames × frame_interval_ps; the streak unit's
 //     `Time Range` then sets the frame interval (streak_settings.h).
+// Sweep errors (PHYSICS.md, "Beyond the default world"): with t from the window's centre,
+// T = B Δt_f, v = s/Δt_f and R = v(1 + e)T, light at t lands r(t) = v(1 + e)t + η(R/2)(2t/T)²
+// rows below the window centre's row, which itself lies focus_row_offset_px rows below the
+// nominal s(B − 1)/2 under the row Focus mode puts the same scene row on. e is drawn per shot,
+// Gaussian with rms sweep_jitter_rel about sweep_speed_error. None of them reaches the daemon.
 //
 // Photometry (all in photoelectrons at the photocathode, i.e. before the MCP multiplier; at
 // the reference MCP gain the multiplier is 1, so they are also the electrons the sensor sees):
@@ -140,6 +149,10 @@ struct SweepConfig {
     // MCP gain setting g → signal multiplier 10^((g − reference) / stepsPerDecade).
     int mcpGainReference = 40;
     double mcpGainStepsPerDecade = 20;
+    double speedError = 0;        // e: the tube sweeps at v(1 + e)
+    double nonlinearity = 0;      // η: η R/2 rows off the linear sweep at the window's edges
+    double jitterRel = 0;         // rms of e from shot to shot
+    double focusRowOffsetPx = 0;  // Operate's window centre below nominal, against Focus
 };
 
 struct WorldConfig {
