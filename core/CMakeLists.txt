@@ -50,6 +50,8 @@ add_library(cup_core STATIC
     src/analysis/sweep_fit.cpp
     src/analysis/light_spring_prior.cpp
     src/analysis/photon_transfer.cpp
+    src/analysis/time_axis.cpp
+    src/analysis/time_axis_calibration.cpp
 )
 add_library(cup::core ALIAS cup_core)
 target_include_directories(cup_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -18,4 +18,5 @@ cup_add_test_executable(core_tests unit
         shot_analysis_test.cpp
         sweep_fit_test.cpp
         photon_transfer_test.cpp
+        time_axis_test.cpp
     LIBS cup::core)

@@ -58,7 +58,7 @@ Expected<ModelFitResult> fitLightSpring(const ModelFitInput& in) {
     const auto began = std::chrono::steady_clock::now();
     CUP_TRY(fit::validateInput(in));
     const fit::ModelContext context =
-        fit::makeContext(in.source, in.geometry, in.mask.height(), in.mask.width());
+        fit::makeContext(in.source, in.geometry, in.mask.height(), in.mask.width(), in.timeAxis);
     const fit::NoiseModel noise = fit::makeNoiseModel(in.noise);
 
     const fit::StartGuess start = fit::initialGuess(in, context, noise);
@@ -148,8 +148,9 @@ Expected<ModelFitResult> fitLightSpring(const ModelFitInput& in) {
 
 Expected<Image> predictLightSpringMeasurement(const LightSpringModelParameters& parameters,
                                               const Image& mask, const ModelFitGeometry& geometry,
-                                              const LightSpringSource& source) {
-    CUP_TRY(fit::validateGeometry(geometry));
+                                              const LightSpringSource& source,
+                                              const std::optional<TimeAxis>& timeAxis) {
+    CUP_TRY(fit::validateGeometry(geometry, timeAxis));
     CUP_TRY(fit::validateSource(source));
     CUP_TRY(fit::validateMask(mask));
     const LightSpringModelParameters& p = parameters;
@@ -167,7 +168,7 @@ Expected<Image> predictLightSpringMeasurement(const LightSpringModelParameters& 
                                     std::string("a width, radius, σ or ε out of range"));
     }
     const fit::ModelContext context =
-        fit::makeContext(source, geometry, mask.height(), mask.width());
+        fit::makeContext(source, geometry, mask.height(), mask.width(), timeAxis);
     CUP_TRY(checkFloatAllocation(context.measurementHeight * mask.width(), "measurement"));
     const fit::ParamVector v = fit::toInternal(p, context);
     const fit::ForwardModel model(context, mask, fit::beamBox(v, context, fit::kBoxMargin),

@@ -30,7 +30,7 @@ ForwardModel::ForwardModel(const ModelContext& context, const Image& mask, const
       threads_(threads),
       workspace_{SpatialMaps(context, mask, box), {}, {}, {}, {}, {}} {
     // The kernels' span depends only on B, s and the blur radius, not on the parameters.
-    const KernelSet probe = sweepKernels({}, context.frames, context.shear, false);
+    const KernelSet probe = sweepKernels({}, context.frames, context.sweep, false);
     const int kernelFirst = probe.firstOffset - blurRadius;
     kernelTaps_ = static_cast<std::size_t>(probe.taps + 2 * blurRadius);
     accumulatorRows_ = box.rows + kernelTaps_ - 1;
@@ -187,7 +187,7 @@ void ForwardModel::compute(const ParamVector& params, double* model,
     const SpatialMaps& maps = ws.maps;
     const TemporalState state{params[kBeat], params[kPhase], params[kCentreT], params[kWidth],
                               context_.halfDelayPerBeat};
-    const KernelSet raw = sweepKernels(state, context_.frames, context_.shear, temporal);
+    const KernelSet raw = sweepKernels(state, context_.frames, context_.sweep, temporal);
     const BlurKernel blur = blurKernel(params[kBlur], blurRadius_);
     const KernelSet kernels = blurKernels(raw, blur, false, temporal);
 

@@ -41,7 +41,7 @@ Status checkFinite(const Image& image, const char* field) {
 
 }  // namespace
 
-Status validateGeometry(const ModelFitGeometry& g) {
+Status validateGeometry(const ModelFitGeometry& g, const std::optional<TimeAxis>& timeAxis) {
     if (g.frames < 2 || g.frames > 4096) {
         return Error::invalidParams("frames", "between 2 and 4096 frames",
                                     static_cast<std::int64_t>(g.frames));
@@ -55,6 +55,7 @@ Status validateGeometry(const ModelFitGeometry& g) {
         return Error::invalidParams("frame_interval_ps", "a positive, finite frame interval",
                                     units::secondsToPs(g.frameInterval));
     }
+    if (timeAxis) return validate(*timeAxis, static_cast<double>(g.frames) * g.frameInterval);
     return ok();
 }
 
@@ -84,7 +85,7 @@ Status validateMask(const Image& mask) {
 }
 
 Status validateInput(const ModelFitInput& in) {
-    CUP_TRY(validateGeometry(in.geometry));
+    CUP_TRY(validateGeometry(in.geometry, in.timeAxis));
     CUP_TRY(validateSource(in.source));
     CUP_TRY(validateMask(in.mask));
     const std::size_t rows =
@@ -143,13 +144,23 @@ Status validateInput(const ModelFitInput& in) {
 }
 
 ModelContext makeContext(const LightSpringSource& source, const ModelFitGeometry& geometry,
-                         std::size_t sceneHeight, std::size_t sceneWidth) {
+                         std::size_t sceneHeight, std::size_t sceneWidth,
+                         const std::optional<TimeAxis>& timeAxis) {
     ModelContext c;
     c.l1 = source.l1;
     c.l2 = source.l2;
     c.frames = geometry.frames;
     c.shear = geometry.shearPixelsPerFrame;
     c.frameInterval = geometry.frameInterval;
+    if (timeAxis) {
+        const TimeAxis& a = *timeAxis;
+        const double dt = geometry.frameInterval;
+        c.sweep = {a.centreRow, a.rowsPerSecond * dt, a.curvature * dt * dt};
+    } else {
+        // Straight from s, not through rows per second, so that the fixed sweep stays exact.
+        const double s = geometry.shearPixelsPerFrame;
+        c.sweep = {s * (static_cast<double>(geometry.frames) - 1) / 2, s, 0};
+    }
     if (source.tau0 > 0) {
         // δt = δω / C, so h = δt/(2Δt_f) = q / (2 C Δt_f²).
         const double chirpPerFrame2 =
@@ -182,8 +193,7 @@ StartGuess initialGuess(const ModelFitInput& in, const ModelContext& context,
                         const NoiseModel& noise) {
     const ModelFitStart& start = in.start;
     const double dt = in.geometry.frameInterval;
-    const double s = in.geometry.shearPixelsPerFrame;
-    const double middle = (static_cast<double>(in.geometry.frames) - 1) / 2;
+    const SweepAxis& sweep = context.sweep;
     StartGuess guess;
     ParamVector& p = guess.params;
     p[kBlur] = std::max(start.blurSigma.value_or(kDefaultBlurSigma), kMinimumStartBlur);
@@ -196,10 +206,10 @@ StartGuess initialGuess(const ModelFitInput& in, const ModelContext& context,
         // The streak's mean row is the centre row plus the sweep's offset at the pulse.
         if (!start.envelopeCentre && m.found) {
             const double half = static_cast<double>(in.geometry.frames) / 2;
-            p[kCentreT] = std::clamp((m.rowCentroid - *start.centreY) / s - middle, -half, half);
+            p[kCentreT] = std::clamp(sweep.timeAt(m.rowCentroid - *start.centreY), -half, half);
         }
     } else {
-        p[kCentreY] = m.rowCentroid - s * (p[kCentreT] + middle);
+        p[kCentreY] = m.rowCentroid - sweep.offset(p[kCentreT]);
     }
     p[kCentreX] = std::clamp(p[kCentreX], 0.0, static_cast<double>(context.sceneWidth) - 1);
     p[kCentreY] = std::clamp(p[kCentreY], 0.0, static_cast<double>(context.sceneHeight) - 1);

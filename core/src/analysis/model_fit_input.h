@@ -10,13 +10,15 @@
 namespace cup::core::fit {
 
 // Errors name the offending value (field, expected, got).
-Status validateGeometry(const ModelFitGeometry& geometry);
+Status validateGeometry(const ModelFitGeometry& geometry,
+                        const std::optional<TimeAxis>& timeAxis = {});
 Status validateSource(const LightSpringSource& source);
 Status validateMask(const Image& mask);
 Status validateInput(const ModelFitInput& input);
 
 ModelContext makeContext(const LightSpringSource& source, const ModelFitGeometry& geometry,
-                         std::size_t sceneHeight, std::size_t sceneWidth);
+                         std::size_t sceneHeight, std::size_t sceneWidth,
+                         const std::optional<TimeAxis>& timeAxis);
 
 // var_ADU(m) = gain·F·max(m, 0) + (gain·read)², with a floor so that a noise model without
 // read noise still gives finite weights.

@@ -59,6 +59,14 @@ LightSpringModelParameters toPublic(const ParamVector& v, const ModelContext& co
     return p;
 }
 
+double SweepAxis::timeAt(double o) const {
+    // Written as o/s − centre/s so that the nominal axis gives the time the fixed sweep did.
+    if (curvature == 0) return o / speed - centre / speed;
+    // The root on the window's branch, in the form that does not cancel for small curvature.
+    const double d = o - centre;
+    return 2 * d / (speed + std::sqrt(std::max(0.0, speed * speed + 4 * curvature * d)));
+}
+
 std::size_t measurementRows(std::size_t sceneHeight, std::size_t frames, double shear) {
     return sceneHeight +
            static_cast<std::size_t>(std::llround(shear * (static_cast<double>(frames) - 1)));

@@ -42,6 +42,19 @@ using ParamVector = std::array<double, kParamCount>;
 // Names in ModelFitResult::parameters, by index.
 const char* parameterName(int index);
 
+// The time axis in the solver's units: o(T) = centre + speed·T + curvature·T² rows at T frames
+// from the window centre, over |T| < B/2.
+struct SweepAxis {
+    double centre = 15.5;  // rows
+    double speed = 1;      // rows per frame
+    double curvature = 0;  // rows per frame²
+
+    double offset(double frames) const { return centre + speed * frames + curvature * frames * frames; }
+    double slope(double frames) const { return speed + 2 * curvature * frames; }
+    // The time (frames) at which the sweep reaches offset o.
+    double timeAt(double o) const;
+};
+
 // What the model needs besides the parameters.
 struct ModelContext {
     int l1 = 1;
@@ -49,6 +62,7 @@ struct ModelContext {
     std::size_t frames = 32;
     double shear = 1;              // rows per frame
     double frameInterval = 2e-12;  // s
+    SweepAxis sweep;
     // h = κ q: the arms' envelopes sit at c ∓ h frames (δt/2 = δω/(2C)); 0 when τ0 is unknown.
     double halfDelayPerBeat = 0;
     std::size_t sceneHeight = 0;

@@ -133,7 +133,7 @@ public:
 private:
     KernelSet kernelsAt(double beat) const {
         TemporalState state{beat, 0.0, start_[kCentreT], start_[kWidth], context_.halfDelayPerBeat};
-        return blurKernels(sweepKernels(state, context_.frames, context_.shear, false), blur_,
+        return blurKernels(sweepKernels(state, context_.frames, context_.sweep, false), blur_,
                            false, false);
     }
 

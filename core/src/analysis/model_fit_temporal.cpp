@@ -93,11 +93,11 @@ std::vector<double> convolve(const std::vector<double>& a, const std::vector<dou
 
 }  // namespace
 
-KernelSet sweepKernels(const TemporalState& state, std::size_t frames, double shear,
+KernelSet sweepKernels(const TemporalState& state, std::size_t frames, const SweepAxis& axis,
                        bool withDerivatives) {
-    const double b = static_cast<double>(frames);
-    const double oLow = -shear / 2;
-    const double oHigh = shear * (b - 1) + shear / 2;
+    const double half = static_cast<double>(frames) / 2;
+    const double oLow = axis.offset(-half);
+    const double oHigh = axis.offset(half);
     KernelSet k;
     k.firstOffset = static_cast<int>(std::floor(oLow));
     const int last = static_cast<int>(std::floor(oHigh)) + 1;
@@ -111,9 +111,11 @@ KernelSet sweepKernels(const TemporalState& state, std::size_t frames, double sh
     }
 
     // Split each unit step of o so that the oscillation and the envelope stay smooth on it:
-    // then 8 nodes integrate to ~1e-10.
-    const int pieces = std::max({1, static_cast<int>(std::ceil(std::abs(state.beat) / shear / 1.5)),
-                                 static_cast<int>(std::ceil(2.0 / (shear * state.width)))});
+    // then 8 nodes integrate to ~1e-10. Time per row is longest where the sweep is slowest.
+    const double slowest = std::min(axis.slope(-half), axis.slope(half));
+    const int pieces =
+        std::max({1, static_cast<int>(std::ceil(std::abs(state.beat) / slowest / 1.5)),
+                  static_cast<int>(std::ceil(2.0 / (slowest * state.width)))});
     const GaussLegendre& gl = gaussLegendre();
     for (int n = k.firstOffset; n <= last; ++n) {
         const double from = std::max(oLow, static_cast<double>(n));
@@ -126,9 +128,9 @@ KernelSet sweepKernels(const TemporalState& state, std::size_t frames, double sh
             for (int node = 0; node < kNodes; ++node) {
                 const auto nd = static_cast<std::size_t>(node);
                 const double o = mid + 0.5 * pieceLength * gl.node[nd];
-                // dT = do / s; the integral is per unit frame time.
-                const double w = 0.5 * pieceLength * gl.weight[nd] / shear;
-                const double time = o / shear - (b - 1) / 2;
+                // dT = do / o'(T); the integral is per unit frame time.
+                const double time = axis.timeAt(o);
+                const double w = 0.5 * pieceLength * gl.weight[nd] / axis.slope(time);
                 const double toNext = o - n;  // Λ's weight on row offset n + 1
                 const double wHere = w * (1 - toNext);
                 const double wNext = w * toNext;

@@ -2,8 +2,9 @@
 // The time side of the separable light-spring model. The scene is a sum of four fixed spatial
 // maps, each times a function of time (|U1|²·g1², |U2|²·g2², and the cross term split by
 // cos(ψ) and sin(ψ), ψ(t) the beat phase). A continuous sweep moves the masked scene down by
-// o(T) = s·(T + (B − 1)/2) rows at time T (frames), so a map S contributes
-// Σ_i S(i, j)·K(r − i) with K(d) = ∫_window F(T) Λ(d − o(T)) dT, Λ the linear-interpolation hat:
+// o(T) rows at time T (frames; the time axis, nominally s·(T + (B − 1)/2)), so a map S
+// contributes Σ_i S(i, j)·K(r − i) with K(d) = ∫_window F(T) Λ(d − o(T)) dT over |T| < B/2,
+// Λ the linear-interpolation hat:
 // exact sub-frame integration with fractional shear, computed by Gauss–Legendre quadrature on
 // each piece where Λ is linear. Derivative kernels (∂K/∂q, ∂φ, ∂c, ∂τ) are as exact.
 
@@ -31,7 +32,7 @@ struct KernelSet {
     std::array<std::array<std::vector<double>, kTermCount>, 4> derivative;
 };
 
-KernelSet sweepKernels(const TemporalState& state, std::size_t frames, double shear,
+KernelSet sweepKernels(const TemporalState& state, std::size_t frames, const SweepAxis& axis,
                        bool withDerivatives);
 
 // The sensor blur along one axis: a sampled Gaussian normalised to unit sum, taps −radius…radius,

@@ -107,6 +107,7 @@ Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& in) {
         fit.measurement = *in.measurement;
         fit.mask = *in.mask;
         fit.geometry = {in.frames, in.shearPixelsPerFrame, in.frameInterval};
+        fit.timeAxis = in.timeAxis;
         fit.source = in.source;
         fit.noise = in.noise;
         if (rotation) {
@@ -201,6 +202,10 @@ Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& in) {
     out.relativeError = std::isfinite(out.omegaDegPerPs)
                             ? relative(out.omegaDegPerPs, out.theoryOmegaDegPerPs)
                             : kNaN;
+    // Ω is an angle per time: the speed's relative error is Ω's, one to one.
+    if (in.timeAxis && std::isfinite(out.omegaDegPerPs)) {
+        out.omegaSystDegPerPs = std::abs(out.omegaDegPerPs) * in.timeAxis->relativeShotSpeedUncertainty();
+    }
     return out;
 }
 

@@ -14,8 +14,9 @@
 //   when the source's τ0 is known), and the scene is
 //   I = g1² |U1|² + g2² |U2|² + 2 g1 g2 Re(U1 Ū2 exp(−i(δω t + φ))),
 //   so that φ is the petal phase at t = 0 and Ω = δω/(l1 − l2) (> 0 counter-clockwise, y up).
-//   The measurement is y(r, j) = b + G_σ ∗ ∫_window M·I(t) shifted down by s·(t/Δt_f + (B−1)/2)
-//   rows (linear interpolation between rows: the exact overlap of pixel boxes), per unit frame
+//   The measurement is y(r, j) = b + G_σ ∗ ∫_window M·I(t) shifted down by row(t) rows of the
+//   time axis (time_axis.h; nominally s·(t/Δt_f + (B−1)/2)) over the window |t| < BΔt_f/2
+//   (linear interpolation between rows: the exact overlap of pixel boxes), per unit frame
 //   time, with G_σ a sampled, normalised 2-D Gaussian (σ in pixels) applied after the sweep.
 //
 // Thread-safety: pure functions of their arguments; reentrant. fitLightSpring uses up to
@@ -24,6 +25,7 @@
 #include <cup/core/cube.h>
 #include <cup/core/expected.h>
 #include <cup/core/lightspring.h>
+#include <cup/core/time_axis.h>
 
 #include <chrono>
 #include <optional>
@@ -80,6 +82,8 @@ struct ModelFitInput {
     Image measurement;  // dark-subtracted raw frame, ADU, (H + round(s(B − 1))) × W
     Image mask;         // H × W: the calibrated (PSF-deconvolved) mask, or the nominal one
     ModelFitGeometry geometry;
+    // The calibrated time axis (calibrate.sweep); unset: the nominal one from s and Δt_f.
+    std::optional<TimeAxis> timeAxis;
     LightSpringSource source;  // l1, l2, τ (start, or fixed); τ0 > 0 only adds the ±δt/2 offset
     ModelFitNoise noise;
     ModelFitStart start;
@@ -153,6 +157,7 @@ Expected<ModelFitResult> fitLightSpring(const ModelFitInput& input);
 // (H + round(s(B − 1))) × W for an H × W mask. For tests and pictures.
 Expected<Image> predictLightSpringMeasurement(const LightSpringModelParameters& parameters,
                                               const Image& mask, const ModelFitGeometry& geometry,
-                                              const LightSpringSource& source);
+                                              const LightSpringSource& source,
+                                              const std::optional<TimeAxis>& timeAxis = {});
 
 }  // namespace cup::core

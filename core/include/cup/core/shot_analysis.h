@@ -16,6 +16,7 @@
 #include <cup/core/lightspring.h>
 #include <cup/core/model_fit.h>
 #include <cup/core/rotation_analysis.h>
+#include <cup/core/time_axis.h>
 
 namespace cup::core {
 
@@ -28,6 +29,7 @@ struct ShotAnalysisInput {
     std::size_t frames = 32;
     double shearPixelsPerFrame = 1;
     double frameInterval = 2e-12;  // s
+    std::optional<TimeAxis> timeAxis;  // calibrate.sweep's; unset: the nominal s and Δt_f
     ModelFitNoise noise;
     std::optional<double> psfSigmaPx;  // the calibrated sensor PSF
     double saturationAdu = 0;          // 0: none
@@ -51,6 +53,11 @@ struct ShotAnalysis {
     double omegaStderrDegPerPs = 0;
     double theoryOmegaDegPerPs = 0;
     double relativeError = 0;  // (Ω − theory) / |theory|; Ω itself when theory is 0
+    // The calibrated time axis' share of Ω's uncertainty, beside omegaStderrDegPerPs (which is
+    // the frame's own): |Ω| times the speed's relative uncertainty for one shot (the axis'
+    // stderr and its shot-to-shot rms, TimeAxis::relativeShotSpeedUncertainty). Unset with the nominal axis
+    // (its error is unknown) or without an Ω.
+    std::optional<double> omegaSystDegPerPs;
     std::optional<double> reconOmegaDegPerPs;
     std::optional<double> reconRelativeError;  // as relativeError, for the reconstruction route
     std::optional<double> fitOmegaDegPerPs;    // whenever the fit ran, trusted or not
