@@ -26,6 +26,8 @@ add_library(cup_daemon STATIC
     src/net/unix_listener.cpp
     src/shot/acquisition.cpp
     src/shot/calibration_store.cpp
+    src/shot/calibration_store_sweep.cpp
+    src/shot/acquisition_sweep.cpp
     src/shot/shot_pipeline.cpp
     src/sweep/sweep_manager.cpp
     src/sweep/sweep_plan.cpp

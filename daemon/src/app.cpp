@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cup/core/units.h>
+
 #include "shot/acquisition.h"
 #include "pictures/picture_service.h"
 #include "shot/shot_pipeline.h"
@@ -97,6 +99,10 @@ Status App::start() {
                                             Json all;
                                             CUP_ASSIGN(all["dark"], acquisition_->calibrateDark(16, job.stop));
                                             CUP_ASSIGN(all["gain"], acquisition_->calibrateGain(kDefaultGainLevels, 2, job.stop));
+                                            // Nine frames: quick, and the fits' Ω then rests on a measured time axis.
+                                            if (config_.etalonSpacingPs) {
+                                                CUP_ASSIGN(all["sweep"], acquisition_->calibrateSweep(3, units::psToSeconds(*config_.etalonSpacingPs), job.stop));
+                                            }
                                             CUP_ASSIGN(all["psf"], acquisition_->calibratePsf(16, job.stop));
                                             CUP_ASSIGN(all["mask"], acquisition_->calibrateMask(16, job.stop));
                                             return all;

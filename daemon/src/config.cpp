@@ -84,7 +84,8 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
     }
     CUP_TRY(onlyKnownKeys(doc, "",
                           {"listen", "unix_socket", "data_dir", "log_level", "access", "jobs",
-                           "limits", "sim", "devices", "source", "cup", "simulator", "$comment"}));
+                           "limits", "sim", "devices", "source", "cup", "simulator", "etalon",
+                           "$comment"}));
     DaemonConfig c;
     c.path = origin;
     c.effective = doc;
@@ -217,6 +218,19 @@ Expected<DaemonConfig> parseConfig(const std::string& text, const std::string& o
     if (doc.contains("source")) {
         CUP_TRY(expectType(doc["source"], "source", Json::value_t::object, "an object"));
         c.source = doc["source"];
+    }
+    if (doc.contains("etalon")) {
+        const Json& e = doc["etalon"];
+        CUP_TRY(expectType(e, "etalon", Json::value_t::object, "an object"));
+        CUP_TRY(onlyKnownKeys(e, "etalon", {"spacing_ps", "$comment"}));
+        if (e.contains("spacing_ps")) {
+            const Json& v = e["spacing_ps"];
+            if (!v.is_number() || !(v.get<double>() >= 0.1 && v.get<double>() <= 1000)) {
+                return Error::invalidParams("etalon.spacing_ps",
+                                            "the etalon's pulse spacing, 0.1 to 1000 ps", v.dump());
+            }
+            c.etalonSpacingPs = v.get<double>();
+        }
     }
     return c;
 }

@@ -110,7 +110,7 @@ Json SimLab::truth() const {
               {"point_px", Json::array({light.pointColumn, light.pointRow})},
               {"flat_photoelectrons", light.flatPhotoelectrons},
               {"pulse_spacing_ps", secondsToPs(light.pulseSpacing)},
-              {"pulse_photoelectrons", light.pulsePhotoelectrons}}},
+              {"spot_photoelectrons", light.spotPhotoelectrons}}},
             {"sweep",
              {{"sweep_speed_error", c.sweep.speedError},
               {"sweep_nonlinearity", c.sweep.nonlinearity},

@@ -172,12 +172,14 @@ Status World::setIllumination(const Illumination& illumination) {
     }
     if (illumination.kind == IlluminationKind::kPulseTrain &&
         !(std::isfinite(illumination.pulseSpacing) && illumination.pulseSpacing >= 1e-13 &&
-          illumination.pulseSpacing <= 1e-9 && std::isfinite(illumination.pulsePhotoelectrons) &&
-          illumination.pulsePhotoelectrons >= 0 && illumination.pulsePhotoelectrons <= 1e9)) {
-        return Error::invalidParams(
-            "pulse_spacing_ps",
-            "an etalon spacing of 0.1 to 1000 ps and 0 to 1e9 photoelectrons per pulse",
-            units::secondsToPs(illumination.pulseSpacing));
+          illumination.pulseSpacing <= 1e-9)) {
+        return Error::invalidParams("pulse_spacing_ps", "an etalon spacing of 0.1 to 1000 ps",
+                                    units::secondsToPs(illumination.pulseSpacing));
+    }
+    if (!(std::isfinite(illumination.spotPhotoelectrons) && illumination.spotPhotoelectrons >= 0 &&
+          illumination.spotPhotoelectrons <= 1e15)) {
+        return Error::invalidParams("photoelectrons", "a spot count of 0 to 1e15 photoelectrons",
+                                    illumination.spotPhotoelectrons);
     }
     if (illumination.kind == IlluminationKind::kPoint ||
         illumination.kind == IlluminationKind::kPulseTrain) {
@@ -377,8 +379,8 @@ double exposeLamp(const WorldConfig& config, const Illumination& illumination,
                                  [&](double) { return std::array<double, 1>{share}; });
     integrateSweep(std::span(&image, 1), samples, photoelectrons);
     blurSensor(photoelectrons, config.optics.sensorBlurSigmaPx);
-    const double photonScale = train && illumination.pulsePhotoelectrons > 0
-                                   ? illumination.pulsePhotoelectrons
+    const double photonScale = point && illumination.spotPhotoelectrons > 0
+                                   ? illumination.spotPhotoelectrons
                                : point ? config.sensor.pointPhotoelectrons
                                : illumination.kind == IlluminationKind::kFlat
                                    ? illumination.flatPhotoelectrons

@@ -13,6 +13,7 @@ cup_add_test_executable(integration_tests integration
         sweep_test.cpp
         pictures_test.cpp
         calibration_gain_test.cpp
+        calibration_sweep_test.cpp
         limits_test.cpp
         hardening_test.cpp
         responsiveness_test.cpp

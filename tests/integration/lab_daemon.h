@@ -68,10 +68,13 @@ protected:
         return c ? std::move(*c) : RpcClient();
     }
 
+    // Not merge_patch: a null in `overrides` (a key to remove) must reach DaemonProcess,
+    // whose own merge_patch removes it from the default config.
     static Json merged(Json overrides, bool calibrate) {
-        Json base{{"sim", {{"calibrate_at_start", calibrate}}}};
-        base.merge_patch(overrides);
-        return base;
+        if (!overrides["sim"].contains("calibrate_at_start")) {
+            overrides["sim"]["calibrate_at_start"] = calibrate;
+        }
+        return overrides;
     }
 
     DaemonProcess daemon_;

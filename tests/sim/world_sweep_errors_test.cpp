@@ -132,11 +132,14 @@ TEST(WorldSweepErrors, LampStreakHasTheMomentsOfTheDistortedSweep) {
 
 TEST(WorldSweepErrors, FocusModeIgnoresTheSweep) {
     const WorldConfig config = distortedConfig(0.05, 0.05, 3);
-    for (const Illumination& light :
-         {Illumination::point(kColumn, kRow), Illumination::pulseTrain(kSpacing, 500, kColumn, kRow)}) {
+    for (const Illumination& light : {Illumination::point(kColumn, kRow, 700),
+                                      Illumination::pulseTrain(kSpacing, 500, kColumn, kRow)}) {
         const Shot shot = shotOf(config, light, StreakMode::kFocus);
         const std::vector<double> p = columnProfile(shot.expectedElectrons);
         EXPECT_NEAR(centroid(p, 0, p.size()), static_cast<double>(kRow), 1e-6);
+        double all = 0;
+        for (double v : p) all += v;
+        EXPECT_NEAR(all, light.spotPhotoelectrons, 1e-3) << "the spot's count as asked";
     }
 }
 

@@ -70,6 +70,9 @@ Expected<std::unique_ptr<Lab>> Lab::open(const DaemonConfig& config, EventBus& b
         lab->geometry_.frames = world.geometry.frames;
         lab->geometry_.height = world.geometry.height;
         lab->geometry_.width = world.geometry.width;
+        // The nominal sweep, as a lab's `cup` block names it: the world's shear_px_per_frame
+        // is the design value; how the tube departs from it (sweep_speed_error,
+        // sweep_nonlinearity, focus_row_offset_px) stays in the world, for calibrate.sweep.
         lab->geometry_.shearPixelsPerFrame = world.geometry.shearPixelsPerFrame;
         const sim::StreakSettings streak = sim::defaultStreakSettings(world);
         lab->geometry_.timeRangePs = units::secondsToPs(streak.timeRange);

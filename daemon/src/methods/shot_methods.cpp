@@ -105,6 +105,37 @@ void App::registerCalibrationMethods() {
                                        if (r) bus_.publish("calibration.done", {{"step", "calibrate.gain"}, {"result", *r}});
                                    });
                  });
+    methods_.add({"calibrate.sweep", Role::kOperator,
+                  "The streak camera's time axis (sweep speed, nonlinearity, Focus-mode row "
+                  "offset): a pinhole spot in Focus mode, then swept lit constantly and by the "
+                  "etalon's pulse train, at the shots' time range",
+                  {{"frames", s::integer(1, 64), false, "frames of each kind (default 4)"},
+                   {"etalon_spacing_ps", s::number(0.1, 1000), false,
+                    "the etalon's pulse spacing (default: the config's etalon.spacing_ps)"},
+                   {"wait", s::boolean(), false, "reply when done (default true)"}},
+                  s::object()},
+                 [this](CallContext& ctx, const Params& p) -> Expected<Json> {
+                     const std::optional<double> spacingPs =
+                         p.has("etalon_spacing_ps")
+                             ? std::optional<double>(p.at("etalon_spacing_ps").get<double>())
+                             : config_.etalonSpacingPs;
+                     if (!spacingPs) {
+                         return Error::invalidParams(
+                             "etalon_spacing_ps", "the etalon's pulse spacing",
+                             std::string("none"),
+                             "calibrate.sweep needs the etalon's pulse spacing: set "
+                             "etalon.spacing_ps in the config or pass etalon_spacing_ps");
+                     }
+                     const double spacing = units::psToSeconds(*spacingPs);
+                     const auto n = static_cast<std::size_t>(p.value("frames", 4));
+                     return runJob(ctx, "calibrate.sweep", p.raw(), p.value("wait", true),
+                                   [this, n, spacing](JobContext& job) -> Expected<Json> {
+                                       return acquisition_->calibrateSweep(n, spacing, job.stop);
+                                   },
+                                   [this](const Expected<Json>& r) {
+                                       if (r) bus_.publish("calibration.done", {{"step", "calibrate.sweep"}, {"result", *r}});
+                                   });
+                 });
     methods_.add({"calibration.get", Role::kObserver,
                   "The calibrations in force, with whether each is stale", {}, s::object()},
                  [this](CallContext&, const Params&) -> Expected<Json> {
@@ -113,6 +144,7 @@ void App::registerCalibrationMethods() {
                      Json all = calibrations_.describe(sha, lab_->geometry().sensorRows(),
                                                        lab_->geometry().width);
                      all["gain"] = calibrations_.describeGain(acquisition_->operateSettings().mcpGain);
+                     all["sweep"] = calibrations_.describeSweep(acquisition_->operateSettings().timeRange);
                      return all;
                  });
 }

@@ -36,6 +36,12 @@ struct MaskChoice {
 inline const std::vector<double> kDefaultGainLevels{0, 250, 1000, 2500, 5000};
 inline constexpr std::size_t kMinGainLevels = 5;
 
+// calibrate.sweep's light in Operate mode, photoelectrons: the constant spot over the window
+// and each etalon pulse, a few thousand ADU at the brightest pixel on the default sensor (the
+// operator attenuates the beam to that in a lab).
+inline constexpr double kSweepSpotPhotoelectrons = 2e5;
+inline constexpr double kEtalonPulsePhotoelectrons = 2e4;
+
 class Acquisition {
 public:
     Acquisition(Lab& lab, CalibrationStore& calibrations, EventBus& bus);
@@ -65,6 +71,9 @@ public:
 
     Status illuminate(const std::string& kind);  // light_spring | uniform | point | dark (sim)
     Status illuminateFlat(double photoelectrons);  // the flat lamp at a level (sim)
+    // The point lamp at a count (sim), and the etalon's pulse train through the same pinhole.
+    Status illuminateSpot(double photoelectrons);
+    Status illuminatePulseTrain(double spacing, double photoelectronsPerPulse);
 
     Expected<core::RawFrame> grab(std::chrono::milliseconds timeout);
     Expected<std::vector<core::RawFrame>> take(std::size_t frames, const std::stop_token& stop);
@@ -78,6 +87,11 @@ public:
     // flat lamp at each level (photoelectrons per pixel); needs a dark frame.
     Expected<Json> calibrateGain(const std::vector<double>& levels, std::size_t frames,
                                  const std::stop_token& stop);
+    // calibrate.sweep: the time axis at the shots' time range from a pinhole spot, DMD all on:
+    // `frames` Focus frames, `frames` Operate frames of the spot lit constantly and `frames`
+    // of the etalon's pulse train (`etalonSpacing` s apart); needs a dark frame.
+    Expected<Json> calibrateSweep(std::size_t frames, double etalonSpacing,
+                                  const std::stop_token& stop);
 
 private:
     Status restoreForShot();

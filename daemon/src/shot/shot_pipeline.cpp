@@ -269,6 +269,7 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
 
     start = Clock::now();
     bus_.publish("shot.progress", {{"shot_id", shot.shotId}, {"job_id", job.id}, {"stage", "analyze"}});
+    std::vector<std::string> warnings;
     core::ShotAnalysisInput in;
     in.measurement = &shot.measurement;
     in.mask = &shot.maskUsed;
@@ -278,6 +279,19 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
     in.frames = g.frames;
     in.shearPixelsPerFrame = g.shearPixelsPerFrame;
     in.frameInterval = shot.frameIntervalS;
+    // The time axis measured at this shot's time range, else the nominal sweep (whose error
+    // biases Ω one to one and shows in no stderr).
+    const auto sweep =
+        calibrations_.sweepFor(shot.frameIntervalS * static_cast<double>(g.frames));
+    if (sweep) {
+        in.timeAxis = sweep->measured.axis;
+    } else {
+        warnings.push_back(calibrations_.sweep()
+                               ? "sweep calibration stale (another time range): nominal time "
+                                 "axis used (run calibrate.sweep)"
+                               : "no sweep calibration: nominal time axis used, Ω carries the "
+                                 "sweep speed's unknown error (run calibrate.sweep)");
+    }
     in.noise = noise;
     if (auto psf = calibrations_.psf()) in.psfSigmaPx = psf->psf.sigmaPx;
     float darkPeak = 0;
@@ -296,13 +310,26 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
                                {"stderr", number(fp.standardError)},
                                {"out_of_range", fp.outOfRange}};
     }
-    std::vector<std::string> warnings = shot.warnings;
+    warnings.insert(warnings.begin(), shot.warnings.begin(), shot.warnings.end());
     warnings.insert(warnings.end(), a.warnings.begin(), a.warnings.end());
+    const double ps = units::kPicosecond;
+    const core::TimeAxis axis =
+        in.timeAxis ? *in.timeAxis
+                    : core::TimeAxis::nominal(g.frames, g.shearPixelsPerFrame, shot.frameIntervalS);
+    const Json timeAxis{{"source", sweep ? "calibrate.sweep" : "nominal"},
+                        {"calibrated_at", sweep ? Json(sweep->time) : Json(nullptr)},
+                        {"rows_per_ps", axis.rowsPerSecond * ps},
+                        {"rows_per_ps_stderr", sweep ? number(axis.rowsPerSecondStderr * ps) : Json(nullptr)},
+                        {"nonlinearity", axis.nonlinearity(shot.frameIntervalS * static_cast<double>(g.frames))},
+                        {"centre_row_px", axis.centreRow}};
     shot.analysis = {{"method", a.method},
                      {"petals", a.petals},
                      {"direction", a.direction},
                      {"omega_deg_per_ps", number(a.omegaDegPerPs)},
                      {"omega_stderr_deg_per_ps", number(a.omegaStderrDegPerPs)},
+                     {"omega_syst_deg_per_ps",
+                      a.omegaSystDegPerPs ? number(*a.omegaSystDegPerPs) : Json(nullptr)},
+                     {"time_axis", timeAxis},
                      {"theory_omega_deg_per_ps", number(a.theoryOmegaDegPerPs)},
                      {"relative_error", number(a.relativeError)},
                      {"recon_omega_deg_per_ps",

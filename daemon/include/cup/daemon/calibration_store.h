@@ -4,7 +4,8 @@
 // deconvolved by the PSF) that reconstructions and fits use instead of the nominal one, and
 // the sensor's noise from photon transfer. Each knows what it was taken with, so that
 // calibration.get can say when it is stale: the mask once the DMD shows another pattern, the
-// dark once the sensor geometry changed, the gain once the MCP gain changed.
+// dark once the sensor geometry changed, the gain once the MCP gain changed, the time axis
+// (calibrate.sweep) once the streak's time range changed.
 // Thread-safe (one mutex; values are copied out).
 
 #include <cstdint>
@@ -18,6 +19,7 @@
 #include <cup/core/cube.h>
 #include <cup/core/model_fit.h>
 #include <cup/core/photon_transfer.h>
+#include <cup/core/time_axis_calibration.h>
 
 namespace cup::daemon {
 
@@ -60,8 +62,25 @@ struct GainCalibration {
     core::ModelFitNoise noise() const;
 };
 
+// The streak camera's time axis (calibrate.sweep): good only for the time range (sweep speed
+// setting) it was taken at.
+struct SweepCalibration {
+    core::TimeAxisCalibration measured;
+    std::string time;
+    double timeRange = 0;       // s, the streak unit's Time Range it was taken at
+    double etalonSpacing = 0;   // s, the etalon's pulse spacing it was computed with
+    std::size_t framesPerKind = 0;  // Focus, constant-spot and pulse-train frames, each
+};
+
 class CalibrationStore {
 public:
+    void setSweep(SweepCalibration sweep);
+    std::optional<SweepCalibration> sweep() const;
+    // The sweep calibration if it was taken at this time range (s), else none.
+    std::optional<SweepCalibration> sweepFor(double timeRange) const;
+    // calibration.get's `sweep` entry (null when none was taken), stale against this range.
+    Json describeSweep(double timeRange) const;
+
     void setDark(DarkCalibration dark);
     void setGain(GainCalibration gain);
     std::optional<GainCalibration> gain() const;
@@ -91,6 +110,7 @@ private:
     std::optional<PsfCalibration> psf_;
     std::optional<MaskCalibrationRecord> mask_;
     std::optional<GainCalibration> gain_;
+    std::optional<SweepCalibration> sweep_;
 };
 
 }  // namespace cup::daemon

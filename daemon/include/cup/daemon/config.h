@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,9 @@ struct DaemonConfig {
     nlohmann::json devices;  // real instruments (lab config)
     nlohmann::json source;   // light-spring source defaults
     nlohmann::json cup;      // lab geometry: frames, height, width, shear_px_per_frame, mask_*
+    // etalon.spacing_ps: the time-axis calibration's etalon (its round trip), a property of the
+    // lab's etalon; unset: calibrate.sweep needs etalon_spacing_ps in its call.
+    std::optional<double> etalonSpacingPs;
     nlohmann::json effective;  // the whole document as loaded, for shot files
     std::string path;          // where it came from ("embedded" for the default)
 };

@@ -27,16 +27,17 @@ struct Illumination {
     // The flat lamp's level: expected photoelectrons per scene pixel at the photocathode, over
     // the exposure (Focus) or the sweep window (Operate), as uniform_photoelectrons is.
     double flatPhotoelectrons = 0;
-    // The pulse train: the etalon's round-trip time (s) and the photoelectrons of each pulse
-    // (0 → point_photoelectrons). In Focus mode the spot with one pulse's count.
+    // The pulse train: the etalon's round-trip time (s).
     double pulseSpacing = 0;
-    double pulsePhotoelectrons = 0;
+    // The point lamp's count over the exposure (Focus) or the sweep window (Operate), or each
+    // etalon pulse's (in Focus the spot with one pulse's count); 0 → point_photoelectrons.
+    double spotPhotoelectrons = 0;
 
     static Illumination lightSpring() { return {}; }
     static Illumination uniform() { return {IlluminationKind::kUniform}; }
     static Illumination dark() { return {IlluminationKind::kDark}; }
-    static Illumination point(double column = -1, double row = -1) {
-        return {IlluminationKind::kPoint, column, row};
+    static Illumination point(double column = -1, double row = -1, double photoelectrons = 0) {
+        return {IlluminationKind::kPoint, column, row, 0, 0, photoelectrons};
     }
     static Illumination flat(double photoelectrons) {
         return {IlluminationKind::kFlat, -1, -1, photoelectrons};
