@@ -1,4 +1,4 @@
-// The instrument commands: devices, stage move|get, source set|get, calibrate dark|gain|psf|mask.
+// The instrument commands: devices, stage move|get, source set|get, calibrate dark|gain|sweep|psf|mask.
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -148,7 +148,7 @@ void addSource(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCo
 
 void addCalibrate(CLI::App& app, const std::shared_ptr<Target>& target, int* exitCode) {
     CLI::App* calibrate = app.add_subcommand(
-        "calibrate", "Calibrations, in the lab's order: dark, then gain, psf and mask");
+        "calibrate", "Calibrations, in the lab's order: dark, then gain, sweep, psf and mask");
     calibrate->require_subcommand(1);
     auto frames = std::make_shared<std::optional<int>>();
     auto json = std::make_shared<bool>(false);
@@ -161,17 +161,25 @@ void addCalibrate(CLI::App& app, const std::shared_ptr<Target>& target, int* exi
         {"dark", "dark frame with the beam blocked (calibrate.dark)", "frames to average (cupd's default 16)"},
         {"gain", "sensor gain, MCP excess noise and read noise by photon transfer (calibrate.gain)",
          "frames per lamp level (cupd's default 4)"},
+        {"sweep", "the streak's time axis from a pinhole and the etalon's pulse train (calibrate.sweep)",
+         "frames of each kind (cupd's default 4)"},
         {"psf", "sensor PSF from a point source (calibrate.psf)", "frames to average (cupd's default 16)"},
         {"mask", "measured mask image under uniform light (calibrate.mask)",
          "frames to average (cupd's default 16)"}};
+    auto spacingPs = std::make_shared<std::optional<double>>();
     for (const auto& [name, help, framesHelp] : steps) {
         CLI::App* step = calibrate->add_subcommand(name, help);
         step->add_option("--frames", *frames, framesHelp);
         step->add_flag("--json", *json, "one line of JSON");
         const std::string stepName = name;
+        if (stepName == "sweep") {
+            step->add_option("--etalon-spacing-ps", *spacingPs,
+                             "the etalon's pulse spacing (cupd's default: its config's etalon.spacing_ps)");
+        }
         step->callback([=] {
             Json p = Json::object();
             if (*frames) p["frames"] = **frames;
+            if (stepName == "sweep" && *spacingPs) p["etalon_spacing_ps"] = **spacingPs;
             *exitCode = callAndPrint(*target, "calibrate " + stepName, "calibrate." + stepName, p,
                                      kLongWait, *json);
         });
