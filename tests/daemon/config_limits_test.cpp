@@ -51,6 +51,29 @@ TEST(ConfigLimits, OutOfRangeOrMistypedValuesNameTheKey) {
     EXPECT_EQ(fieldOf(typo.error()), "limits.max_batches");
 }
 
+// etalon.spacing_ps: calibrate.sweep's etalon, a property of the lab's (no default in code).
+TEST(ConfigEtalon, SpacingIsReadAndCheckedAndAbsentByDefault) {
+    auto c = parseConfig(R"({"etalon": {"spacing_ps": 12.5}})", "test");
+    ASSERT_TRUE(c) << c.error().describe();
+    ASSERT_TRUE(c->etalonSpacingPs);
+    EXPECT_EQ(*c->etalonSpacingPs, 12.5);
+    auto none = parseConfig("{}", "test");
+    ASSERT_TRUE(none);
+    EXPECT_FALSE(none->etalonSpacingPs);
+    auto embedded = embeddedConfig();
+    ASSERT_TRUE(embedded) << embedded.error().describe();
+    EXPECT_TRUE(embedded->etalonSpacingPs) << "config/sim.json names the simulated lab's etalon";
+    for (const char* bad : {R"({"etalon": {"spacing_ps": 0}})", R"({"etalon": {"spacing_ps": "12"}})",
+                            R"({"etalon": {"spacing_ps": 2000}})"}) {
+        auto b = parseConfig(bad, "test");
+        ASSERT_FALSE(b) << bad;
+        EXPECT_EQ(fieldOf(b.error()), "etalon.spacing_ps") << bad;
+    }
+    auto typo = parseConfig(R"({"etalon": {"spacing": 12}})", "test");
+    ASSERT_FALSE(typo);
+    EXPECT_EQ(fieldOf(typo.error()), "etalon.spacing");
+}
+
 }  // namespace CUP_TEST_FILE_SCOPE
 }  // namespace
 }  // namespace cup::daemon
