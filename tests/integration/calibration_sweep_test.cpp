@@ -139,8 +139,7 @@ TEST_F(SweepShot, SlowOmegaNeedsTheMeasuredTimeAxis) {
 
     constexpr double kDelayFs = 100;
     const double theory = theoryOmega(kDelayFs);
-    auto nominal = client_.call("shot.acquire", {{"delay_fs", kDelayFs}, {"save", false}},
-                                milliseconds(300000));
+    auto nominal = client_.call("shot.acquire", {{"delay_fs", kDelayFs}}, milliseconds(300000));
     ASSERT_TRUE(nominal) << nominal.error().message << daemon_.output();
     const Json& n = (*nominal)["analysis"];
     EXPECT_TRUE(hasWarning(*nominal, "no sweep calibration")) << n.dump();
@@ -177,6 +176,18 @@ TEST_F(SweepShot, SlowOmegaNeedsTheMeasuredTimeAxis) {
     // Without the axis the shot is either not a trusted fit or visibly off (the speed error
     // alone is 3 %).
     EXPECT_TRUE(n["method"] != "model-fit" || std::abs(without) > 0.02) << n.dump();
+
+    // The very frame the nominal axis could not read, analysed again with the measured one.
+    auto again = client_.call("recon.run", {{"shot_id", (*nominal)["shot_id"]}},
+                              milliseconds(300000));
+    ASSERT_TRUE(again) << again.error().message;
+    const Json& r = (*again)["analysis"];
+    EXPECT_EQ(r["time_axis"]["source"], "calibrate.sweep") << r.dump();
+    EXPECT_EQ(r["method"], "model-fit") << r.dump();
+    const double reread = (r["omega_deg_per_ps"].get<double>() - theory) / theory;
+    std::printf("[ sweep shot ] the nominal shot's frame with the measured axis: %+.3f %% (χ² %.3f)\n",
+                100 * reread, r["fit"]["reduced_chi2"].get<double>());
+    EXPECT_LT(std::abs(reread), 0.01) << r.dump();
 }
 
 class StartupSweep : public LabDaemonTest {
