@@ -62,7 +62,9 @@ void addNoise(Image& image, std::uint32_t seed) {
     }
 }
 
-TimeAxisCalibrationInput calibrationFrames(const Truth& truth, std::size_t shots, bool noise) {
+// `speedJitter[s]` adds to e for pulse-train frame s (the tube's shot-to-shot jitter).
+TimeAxisCalibrationInput calibrationFrames(const Truth& truth, std::size_t shots, bool noise,
+                                           const std::vector<double>& speedJitter = {}) {
     TimeAxisCalibrationInput in;
     in.pulseSpacing = kSpacing;
     in.frames = kFrames;
@@ -83,9 +85,11 @@ TimeAxisCalibrationInput calibrationFrames(const Truth& truth, std::size_t shots
         in.window.push_back(streak);
         Image train(kHeight, kWidth);
         const double t0 = -2.7e-12 + 1.9e-12 * static_cast<double>(s);  // the trigger's jitter
+        Truth shot = truth;
+        if (s < speedJitter.size()) shot.e += speedJitter[s];
         for (int k = -6; k <= 6; ++k) {
             const double t = t0 + k * kSpacing;
-            if (std::abs(t) < kWindow / 2) addSpot(train, kSpotRow + truth.row(t), 20000);
+            if (std::abs(t) < kWindow / 2) addSpot(train, kSpotRow + shot.row(t), 20000);
         }
         if (noise) addNoise(train, seed + 2);
         in.pulseTrains.push_back(train);
@@ -124,6 +128,22 @@ TEST(TimeAxisCalibration, NoisyShotsGiveTheAxisWithinItsStandardErrors) {
     for (double t = -kWindow / 2; t <= kWindow / 2; t += kDt / 4) {
         EXPECT_NEAR(a.row(t), truth.row(t), 0.05) << "t = " << t * 1e12 << " ps";
     }
+}
+
+// Frames whose speed differs (sweep jitter): the mean speed, the scatter as the per-shot rms,
+// and a stderr that covers the mean's spread.
+TEST(TimeAxisCalibration, SweepJitterShowsAsTheShotRmsAndWidensTheStderr) {
+    const Truth truth;
+    const std::vector<double> jitter{0.004, -0.002, -0.004, 0.002};  // mean 0, sample sd 0.00365
+    auto cal = calibrateTimeAxis(calibrationFrames(truth, 4, false, jitter));
+    ASSERT_TRUE(cal) << cal.error().describe();
+    const TimeAxis& a = cal->axis;
+    const double v = 1 / kDt;  // nominal rows per second
+    EXPECT_NEAR(a.rowsPerSecond, truth.speed(), 2e-4 * truth.speed());
+    EXPECT_NEAR(a.rowsPerSecondShotRms / v, std::sqrt(40e-6 / 3), 2e-4);
+    EXPECT_NEAR(a.rowsPerSecondStderr / v, std::sqrt(40e-6 / 3) / 2, 2e-4);
+    EXPECT_NEAR(a.relativeShotSpeedUncertainty(),
+                std::hypot(a.rowsPerSecondStderr, a.rowsPerSecondShotRms) / a.rowsPerSecond, 1e-12);
 }
 
 TEST(TimeAxisCalibration, RejectsInputItCannotUseNamingIt) {
