@@ -695,6 +695,15 @@ TEST(CupctlCommands, Calibrate) {
     ASSERT_EQ(gain.exitCode, 0) << gain.err;
     EXPECT_EQ(server.lastParams("calibrate.gain"), Json({{"frames", 3}}));
     EXPECT_TRUE(contains(gain.out, "excess_noise_factor")) << gain.out;
+    server.onResult("calibrate.sweep", {{"rows_per_ps", 0.515}, {"nonlinearity", 0.02}});
+    auto sweep = cupctl(server, "calibrate sweep --frames 2 --etalon-spacing-ps 10");
+    ASSERT_EQ(sweep.exitCode, 0) << sweep.err;
+    EXPECT_EQ(server.lastParams("calibrate.sweep"),
+              Json({{"frames", 2}, {"etalon_spacing_ps", 10.0}}));
+    EXPECT_TRUE(contains(sweep.out, "rows_per_ps")) << sweep.out;
+    auto plain = cupctl(server, "calibrate sweep");
+    ASSERT_EQ(plain.exitCode, 0) << plain.err;
+    EXPECT_EQ(server.lastParams("calibrate.sweep"), Json::object()) << "the config's etalon";
     auto psf = cupctl(server, "calibrate psf");  // not served: as an older daemon would answer
     EXPECT_EQ(psf.exitCode, 2);
     EXPECT_TRUE(contains(psf.err, "cupd has no method 'calibrate.psf'")) << psf.err;
