@@ -99,12 +99,16 @@ Status App::start() {
                                             Json all;
                                             CUP_ASSIGN(all["dark"], acquisition_->calibrateDark(16, job.stop));
                                             CUP_ASSIGN(all["gain"], acquisition_->calibrateGain(kDefaultGainLevels, 2, job.stop));
-                                            // Nine frames: quick, and the fits' Ω then rests on a measured time axis.
-                                            if (config_.etalonSpacingPs) {
-                                                CUP_ASSIGN(all["sweep"], acquisition_->calibrateSweep(3, units::psToSeconds(*config_.etalonSpacingPs), job.stop));
-                                            }
                                             CUP_ASSIGN(all["psf"], acquisition_->calibratePsf(16, job.stop));
                                             CUP_ASSIGN(all["mask"], acquisition_->calibrateMask(16, job.stop));
+                                            // Nine frames: quick, and the fits' Ω then rests on a measured time axis.
+                                            // Last and not fatal: without it shots fall back to the nominal axis and say so.
+                                            if (config_.etalonSpacingPs) {
+                                                auto sweep = acquisition_->calibrateSweep(3, units::psToSeconds(*config_.etalonSpacingPs), job.stop);
+                                                if (!sweep && sweep.error().code == ErrorCode::kAborted) return fail(std::move(sweep).error());
+                                                if (!sweep) spdlog::warn("start-up sweep calibration failed: {}", sweep.error().message);
+                                                all["sweep"] = sweep ? *sweep : Json{{"error", sweep.error().message}};
+                                            }
                                             return all;
                                         },
                                         [this](const Expected<Json>& r) {
