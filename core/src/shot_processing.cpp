@@ -100,6 +100,7 @@ Expected<ShotProcessing> processShot(const ShotProcessingInput& in, const SolveC
     analysis.frames = in.frames;
     analysis.shearPixelsPerFrame = in.shearPixelsPerFrame;
     analysis.frameInterval = in.frameInterval;
+    analysis.timeAxis = in.timeAxis;
     analysis.noise = noise;
     analysis.psfSigmaPx = in.calibrations.psfSigmaPx;
     analysis.saturationAdu = saturationLevel(in.calibrations.darkPeakAdu);

@@ -20,4 +20,5 @@ cup_add_test_executable(core_tests unit
         sweep_fit_test.cpp
         photon_transfer_test.cpp
         shot_processing_test.cpp
+        time_axis_test.cpp
     LIBS cup::core)

@@ -154,6 +154,7 @@ struct ShotPipeline::Outcome {
     std::optional<core::Cube> cube;
     std::optional<ShotReconstructionSummary> reconstruction;
     std::optional<core::ShotAnalysis> analysis;
+    std::optional<ShotTimeAxis> timeAxis;
     std::vector<double> timesPs, anglesDeg;
     std::vector<std::string> warnings;
     Json timings = Json::object();
@@ -208,6 +209,27 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
     in.frames = g.frames;
     in.shearPixelsPerFrame = g.shearPixelsPerFrame;
     in.frameInterval = shot.frameIntervalS;
+    const double window = shot.frameIntervalS * static_cast<double>(g.frames);
+    // The time axis measured at this shot's time range, else the nominal sweep (whose error
+    // biases Ω and shows in no stderr).
+    const auto sweep = calibrations_.sweepFor(window);
+    ShotTimeAxis timeAxis;
+    timeAxis.windowSeconds = window;
+    if (sweep) {
+        in.timeAxis = sweep->measured.axis;
+        timeAxis.calibrated = true;
+        timeAxis.calibratedAt = sweep->time;
+        timeAxis.axis = sweep->measured.axis;
+    } else {
+        timeAxis.axis = core::TimeAxis::nominal(g.frames, g.shearPixelsPerFrame, shot.frameIntervalS);
+        if (params.analyze) {
+            shot.warnings.push_back(calibrations_.sweep()
+                                        ? "sweep calibration stale (another time range): nominal time "
+                                          "axis used (run calibrate.sweep)"
+                                        : "no sweep calibration: nominal time axis used, Ω carries the "
+                                          "sweep speed's unknown error (run calibrate.sweep)");
+        }
+    }
     in.reconstruct = true;
     in.analyze = params.analyze;
     in.reconstruction.algorithm = r.algorithm;
@@ -284,6 +306,7 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
         shot.timesPs = done.analysis->timesPs;
         shot.anglesDeg = done.analysis->anglesDeg;
         shot.analysis = std::move(done.analysis);
+        shot.timeAxis = timeAxis;
     }
     return ok();
 }
@@ -463,6 +486,7 @@ ShotResult ShotPipeline::resultOf(const Outcome& shot, const JobContext& job) co
     r.raw = rawStats(shot.raw);
     r.reconstruction = shot.reconstruction;
     r.analysis = shot.analysis;
+    r.timeAxis = shot.timeAxis;
     r.warnings = shot.warnings;
     r.timings = shot.timings;
     return r;
@@ -500,6 +524,7 @@ Error ShotPipeline::keepMeasurement(Outcome& shot, const ShotParams& params, Err
     // Whatever the reconstruction reached is dropped: the file says "raw frame only".
     shot.reconstruction.reset();
     shot.analysis.reset();
+    shot.timeAxis.reset();
     shot.cube.reset();
     shot.timesPs.clear();
     shot.anglesDeg.clear();

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <cup/core/units.h>
+
 namespace cup::daemon {
 
 namespace {
@@ -33,7 +35,18 @@ Json reconstructionJson(const ShotReconstructionSummary& r) {
     return j;
 }
 
-Json analysisJson(const core::ShotAnalysis& a, const std::vector<std::string>& pipelineWarnings) {
+Json timeAxisJson(const ShotTimeAxis& t) {
+    const double ps = units::kPicosecond;
+    return {{"source", t.calibrated ? "calibrate.sweep" : "nominal"},
+            {"calibrated_at", t.calibrated ? Json(t.calibratedAt) : Json(nullptr)},
+            {"rows_per_ps", t.axis.rowsPerSecond * ps},
+            {"rows_per_ps_stderr", t.calibrated ? number(t.axis.rowsPerSecondStderr * ps) : Json(nullptr)},
+            {"nonlinearity", t.axis.nonlinearity(t.windowSeconds)},
+            {"centre_row_px", t.axis.centreRow}};
+}
+
+Json analysisJson(const core::ShotAnalysis& a, const std::optional<ShotTimeAxis>& timeAxis,
+                  const std::vector<std::string>& pipelineWarnings) {
     Json parameters = Json::object();
     for (const auto& fp : a.parameters) {
         parameters[fp.name] = {{"value", number(fp.value)},
@@ -47,6 +60,8 @@ Json analysisJson(const core::ShotAnalysis& a, const std::vector<std::string>& p
             {"direction", a.direction},
             {"omega_deg_per_ps", number(a.omegaDegPerPs)},
             {"omega_stderr_deg_per_ps", number(a.omegaStderrDegPerPs)},
+            {"omega_syst_deg_per_ps", optionalNumber(a.omegaSystDegPerPs)},
+            {"time_axis", timeAxis ? timeAxisJson(*timeAxis) : Json(nullptr)},
             {"theory_omega_deg_per_ps", number(a.theoryOmegaDegPerPs)},
             {"relative_error", number(a.relativeError)},
             {"recon_omega_deg_per_ps", optionalNumber(a.reconOmegaDegPerPs)},
@@ -77,7 +92,7 @@ std::optional<double> ShotResult::omegaStderrDegPerPs() const {
 Json toJson(const ShotResult& r) {
     Json analysis = nullptr;
     if (r.analysis) {
-        analysis = analysisJson(*r.analysis, r.warnings);
+        analysis = analysisJson(*r.analysis, r.timeAxis, r.warnings);
     } else if (!r.warnings.empty()) {
         analysis = {{"warnings", r.warnings}};
     }

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cup/core/shot_analysis.h>
+#include <cup/core/time_axis.h>
 #include <cup/daemon/lab.h>
 
 namespace cup::daemon {
@@ -31,6 +32,15 @@ struct ShotReconstructionSummary {
     std::optional<double> relativeNoise;
 };
 
+// The time axis a shot's analysis used: calibrate.sweep's, or the nominal one from the shear
+// and the streak's time range.
+struct ShotTimeAxis {
+    bool calibrated = false;
+    std::string calibratedAt;  // calibrate.sweep's time
+    core::TimeAxis axis;
+    double windowSeconds = 0;  // frames × frame interval
+};
+
 struct ShotResult {
     std::string shotId;
     std::string time;
@@ -42,6 +52,7 @@ struct ShotResult {
     Json raw;  // the raw frame's statistics
     std::optional<ShotReconstructionSummary> reconstruction;
     std::optional<core::ShotAnalysis> analysis;
+    std::optional<ShotTimeAxis> timeAxis;  // with the analysis
     // The pipeline's own warnings (calibrations missing, a timeout); the analysis adds its own.
     std::vector<std::string> warnings;
     std::optional<std::string> file;

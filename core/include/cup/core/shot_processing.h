@@ -21,6 +21,7 @@
 #include <cup/core/model_fit.h>
 #include <cup/core/shot_analysis.h>
 #include <cup/core/solver.h>
+#include <cup/core/time_axis.h>
 
 namespace cup::core {
 
@@ -50,6 +51,7 @@ struct ShotProcessingInput {
     std::size_t frames = 32;
     double shearPixelsPerFrame = 1;
     double frameInterval = 2e-12;  // s
+    std::optional<TimeAxis> timeAxis;  // calibrate.sweep's; unset: the nominal s and Δt_f
     bool reconstruct = true;
     bool analyze = true;  // needs reconstruct
     ShotReconstructionSettings reconstruction;
