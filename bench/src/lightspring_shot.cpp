@@ -24,8 +24,6 @@ namespace {
 using core::Image;
 using core::RawFrame;
 
-constexpr std::uint64_t kDmdMaskSeed = 1;
-
 Status validateOptions(const LightSpringOptions& o) {
     if (o.size < 32 || o.size > 1024) {
         return Error::invalidParams("size", "32 to 1024 pixels", static_cast<std::int64_t>(o.size));
@@ -165,7 +163,7 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     out.theoryOmegaDegPerPs = units::radPerSecondToDegPerPs(theory->omega);
 
     auto nominal = core::randomBinaryMask(config.geometry.height, config.geometry.width,
-                                          kDmdMaskSeed);
+                                          o.maskSeed);
     if (!nominal) return fail(std::move(nominal).error());
     auto calibration = calibrate(world, *nominal, o.calibratedMask, o.calibrationFrames);
     if (!calibration) return fail(std::move(calibration).error());

@@ -24,6 +24,7 @@ struct LightSpringOptions {
     double peakPhotoelectrons = 2000;
     double ellipticity = 0;
     std::uint64_t seed = 1;
+    std::uint64_t maskSeed = 1;  // the DMD pattern (core::randomBinaryMask)
     bool ideal = false;
     std::string maskKind = "calibrated";
     bool calibratedMask = true;
