@@ -138,6 +138,7 @@ TEST(ShotAnalysis, IdealFrameReportsTheModelFit) {
     SCOPED_TRACE(describe(*a));
     EXPECT_EQ(a->method, "model-fit");
     EXPECT_TRUE(a->fitTrusted);
+    EXPECT_TRUE(a->trusted);
     EXPECT_NEAR(a->theoryOmegaDegPerPs, 1.2411, 1e-3);  // PHYSICS.md's default source at 30 fs
     EXPECT_LT(std::abs(a->relativeError), 0.01);
     EXPECT_GT(a->omegaStderrDegPerPs, 0);
@@ -231,10 +232,50 @@ TEST(ShotAnalysis, WithoutTheFitTheReconstructionRouteIsReportedAndSaysItIsBiase
     ASSERT_TRUE(a) << a.error().describe();
     SCOPED_TRACE(describe(*a));
     EXPECT_EQ(a->method, "reconstruction");
+    EXPECT_FALSE(a->trusted);
     EXPECT_FALSE(a->fitOmegaDegPerPs);
     EXPECT_EQ(a->omegaDegPerPs, *a->reconOmegaDegPerPs);
     EXPECT_TRUE(mentions(*a, "biased"));
     EXPECT_EQ(a->fitSeconds, 0);
+    // Nothing measures the route's bias here: its stderr is unknown, not the line's scatter.
+    EXPECT_FALSE(a->reconBiasDegPerPs);
+    EXPECT_TRUE(std::isnan(a->omegaStderrDegPerPs));
+    ASSERT_TRUE(a->reconStderrDegPerPs);
+    EXPECT_GT(*a->reconStderrDegPerPs, 0);
+    EXPECT_TRUE(mentions(*a, "cannot be estimated"));
+}
+
+// The fallback as it happens in a lab: the fit is untrusted (here its noise model understates
+// the frame's noise fourfold, so χ² ≈ 4 while its Ω stays unbiased) and the reconstructed
+// frames turn too slowly, as leakage between frames makes them (here: frames rendered at 70 %
+// of the delay, so the route's bias is −30 % of theory while its line is perfectly straight).
+// The reported stderr must cover the route's true error; the line's scatter alone does not.
+TEST(ShotAnalysis, TheFallbackRoutesStderrCoversItsBias) {
+    Shot shot = makeShot(1, -1, 30);
+    const Shot slow = makeShot(1, -1, 0.7 * 30);
+    shot.scene = slow.scene;
+    ShotAnalysisInput in = inputFor(shot);
+    in.noise = {kGain, kExcessNoise / 4, kReadNoise / 2};
+    auto a = analyzeShot(in);
+    ASSERT_TRUE(a) << a.error().describe();
+    SCOPED_TRACE(describe(*a));
+    ASSERT_FALSE(a->fitTrusted);
+    EXPECT_GT(a->reducedChi2Roi, 2);
+    EXPECT_EQ(a->method, "reconstruction");
+    EXPECT_FALSE(a->trusted);
+    ASSERT_TRUE(a->reconOmegaDegPerPs && a->fitOmegaDegPerPs && a->reconStderrDegPerPs);
+    ASSERT_TRUE(a->reconBiasDegPerPs);
+    EXPECT_DOUBLE_EQ(*a->reconBiasDegPerPs, *a->reconOmegaDegPerPs - *a->fitOmegaDegPerPs);
+    EXPECT_DOUBLE_EQ(a->omegaStderrDegPerPs,
+                     std::hypot(*a->reconStderrDegPerPs, *a->reconBiasDegPerPs));
+    // Against theory (the truth of this synthetic frame): the route is 30 % slow …
+    const double error = a->omegaDegPerPs - a->theoryOmegaDegPerPs;
+    EXPECT_NEAR(error / a->theoryOmegaDegPerPs, -0.3, 0.03);
+    // … which the scatter alone would call hundreds of standard errors, the new stderr about one.
+    EXPECT_GT(std::abs(error) / *a->reconStderrDegPerPs, 20);
+    EXPECT_GT(std::abs(error) / a->omegaStderrDegPerPs, 0.8);
+    EXPECT_LT(std::abs(error) / a->omegaStderrDegPerPs, 1.25);
+    EXPECT_TRUE(mentions(*a, "estimated bias"));
 }
 
 // A frame with no light spring in it: whatever either route makes of it, no Ω is reported as

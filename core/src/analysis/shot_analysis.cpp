@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <utility>
 
@@ -22,6 +23,12 @@ constexpr double kStillDegPerPs = 0.02;
 
 // Below this σ (px) a sampled Gaussian's side taps are < 0.2 % of its centre.
 constexpr double kUnresolvedBlurPx = 0.25;
+
+std::string formatDegPerPs(double value) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%.4g", value);
+    return buffer;
+}
 
 double relative(double value, double reference) {
     return reference != 0 ? (value - reference) / std::abs(reference) : value;
@@ -87,6 +94,7 @@ Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& in) {
             rotation = std::move(*measured);
             out.reconOmegaDegPerPs = units::radPerSecondToDegPerPs(rotation->omega);
             out.reconRelativeError = relative(*out.reconOmegaDegPerPs, out.theoryOmegaDegPerPs);
+            out.reconStderrDegPerPs = units::radPerSecondToDegPerPs(rotation->omegaStderr);
             out.petals = out.reconPetals = rotation->petals;
             out.direction = std::string(directionName(rotation->direction));
             for (std::size_t k = 0; k < rotation->times.size(); ++k) {
@@ -136,6 +144,9 @@ Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& in) {
             out.fitOmegaDegPerPs = units::radPerSecondToDegPerPs(fitted->omega);
             out.fitStderrDegPerPs = units::radPerSecondToDegPerPs(fitted->omegaStandardError);
             out.fitTrusted = fitted->trusted;
+            if (out.reconOmegaDegPerPs && std::isfinite(*out.fitOmegaDegPerPs)) {
+                out.reconBiasDegPerPs = *out.reconOmegaDegPerPs - *out.fitOmegaDegPerPs;
+            }
             out.reducedChi2Roi = fitted->reducedChi2Roi;
             out.reducedChi2All = fitted->reducedChi2All;
             out.fitIterations = fitted->iterations;
@@ -149,6 +160,7 @@ Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& in) {
 
     if (fitted && fitted->trusted) {
         out.method = "model-fit";
+        out.trusted = true;
         out.omegaDegPerPs = *out.fitOmegaDegPerPs;
         out.omegaStderrDegPerPs = *out.fitStderrDegPerPs;
         const double stillBelow =
@@ -176,12 +188,32 @@ Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& in) {
     } else if (rotation && rotation->confident) {
         out.method = "reconstruction";
         out.omegaDegPerPs = *out.reconOmegaDegPerPs;
-        out.omegaStderrDegPerPs = units::radPerSecondToDegPerPs(rotation->omegaStderr);
         out.warnings.push_back(
             in.fit ? "the model fit is not trusted: Ω comes from the reconstructed frames, "
-                     "which are biased (by tens of per cent at slow rotation)"
+                     "which are biased (by tens of per cent at slow rotation); the shot is "
+                     "untrusted"
                    : "no model fit asked for: Ω comes from the reconstructed frames, which are "
-                     "biased (by tens of per cent at slow rotation)");
+                     "biased (by tens of per cent at slow rotation); the shot is untrusted");
+        // The line's scatter says nothing of the bias that reconstruction leakage puts into
+        // every frame alike (PHYSICS.md "Two routes"): a stderr without it would be confident
+        // and wrong. The raw-frame fit has no leakage, so where it gave an Ω, however
+        // untrusted, the two routes' disagreement measures that bias (and a fit thrown far off
+        // only makes the stderr larger).
+        if (out.reconBiasDegPerPs) {
+            out.omegaStderrDegPerPs = std::hypot(*out.reconStderrDegPerPs, *out.reconBiasDegPerPs);
+            std::string w = "the reconstruction route's stderr includes its estimated bias, ";
+            w += formatDegPerPs(*out.reconBiasDegPerPs);
+            w += " °/ps (reconstruction Ω − model-fit Ω)";
+            out.warnings.push_back(std::move(w));
+        } else {
+            out.omegaStderrDegPerPs = kNaN;
+            std::string w =
+                "the reconstruction route's bias cannot be estimated without a model-fit Ω: its "
+                "standard error is unknown (the line fit's scatter alone, ";
+            w += formatDegPerPs(*out.reconStderrDegPerPs);
+            w += " °/ps, would understate it)";
+            out.warnings.push_back(std::move(w));
+        }
     } else {
         // Neither route can be believed: say so rather than hand over a number that looks
         // measured. The routes' own values stay in recon/fit for whoever wants to look.

@@ -299,6 +299,7 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
     std::vector<std::string> warnings = shot.warnings;
     warnings.insert(warnings.end(), a.warnings.begin(), a.warnings.end());
     shot.analysis = {{"method", a.method},
+                     {"trusted", a.trusted},
                      {"petals", a.petals},
                      {"direction", a.direction},
                      {"omega_deg_per_ps", number(a.omegaDegPerPs)},
@@ -309,6 +310,8 @@ Status ShotPipeline::reconstructAndAnalyze(Outcome& shot, const ShotParams& para
                       a.reconOmegaDegPerPs ? number(*a.reconOmegaDegPerPs) : Json(nullptr)},
                      {"fit_omega_deg_per_ps",
                       a.fitOmegaDegPerPs ? number(*a.fitOmegaDegPerPs) : Json(nullptr)},
+                     {"recon_bias_deg_per_ps",
+                      a.reconBiasDegPerPs ? number(*a.reconBiasDegPerPs) : Json(nullptr)},
                      {"fit",
                       {{"reduced_chi2", number(a.reducedChi2Roi)},
                        {"reduced_chi2_all", number(a.reducedChi2All)},

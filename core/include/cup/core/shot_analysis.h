@@ -41,6 +41,10 @@ struct ShotAnalysis {
     // reconstruction route is confident; "none": neither, and Ω, its stderr and the relative
     // error are NaN (the routes' own values stay in recon…/fit… with the warnings saying why).
     std::string method;
+    // Whether Ω ± stderr is a measurement to build on: a trusted model fit. The reconstruction
+    // route never is (its bias is estimated, not removed: see omegaStderrDegPerPs); a sweep fit
+    // leaves untrusted shots out.
+    bool trusted = false;
     // The reconstruction route's dominant angular harmonic; |l1 − l2| when the model fit is
     // trusted (its χ² shows the frame has the model's petals; a warning says if the
     // reconstructed frames disagreed); 0 when nothing counted them.
@@ -48,11 +52,18 @@ struct ShotAnalysis {
     int reconPetals = 0;  // the reconstruction route's own count (0: no such route)
     std::string direction;  // ccw | cw | still; empty when method is "none"
     double omegaDegPerPs = 0;
+    // For method "reconstruction": the line fit's scatter and the route's estimated bias in
+    // quadrature. The bias estimate is |recon Ω − fit Ω|: the untrusted fit's Ω has no
+    // reconstruction leakage, so the two differ by about the reconstruction route's bias
+    // (tens of per cent) plus the fit's own (a few per cent when its model is incomplete).
+    // Without a fit Ω there is no estimate and the stderr is NaN (unknown), with a warning.
     double omegaStderrDegPerPs = 0;
     double theoryOmegaDegPerPs = 0;
     double relativeError = 0;  // (Ω − theory) / |theory|; Ω itself when theory is 0
     std::optional<double> reconOmegaDegPerPs;
     std::optional<double> reconRelativeError;  // as relativeError, for the reconstruction route
+    std::optional<double> reconStderrDegPerPs;  // the route's line-fit scatter alone
+    std::optional<double> reconBiasDegPerPs;    // recon Ω − fit Ω, whenever both exist
     std::optional<double> fitOmegaDegPerPs;    // whenever the fit ran, trusted or not
     std::optional<double> fitStderrDegPerPs;
     bool fitTrusted = false;
