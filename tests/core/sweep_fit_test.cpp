@@ -249,6 +249,73 @@ TEST(SweepFit, Tau0StderrIsTheChirpStderrThroughEq5) {
                 1e-5 * fit->tau0StderrFs);
 }
 
+// A point the daemon did not trust (the reconstruction route, tens of per cent off) must not
+// pull the line: the fit with it marked untrusted is the fit of the others alone, and it is
+// named, with its residual against that line.
+TEST(SweepFit, UntrustedPointsAreLeftOutAndNamed) {
+    const double slope = 0.0414, t0 = 12.5;
+    SweepFitInput in;
+    std::mt19937 rng(7);
+    std::normal_distribution<double> noise(0.0, 0.01);
+    for (double d : delaysAcross(-100, 100, 9)) {
+        in.points.push_back({d, slope * (d - t0) + noise(rng), 0.01});
+    }
+    SweepFitInput others = in;
+    others.points.erase(others.points.begin() + 6);
+    others.points.erase(others.points.begin() + 2);
+    const double offBy2 = in.points[2].omegaDegPerPs * 0.4;  // a biased fallback point
+    in.points[2].omegaDegPerPs += offBy2;
+    in.points[2].omegaStderrDegPerPs = std::abs(offBy2);
+    in.points[2].trusted = false;
+    in.points[6].omegaDegPerPs *= 0.6;
+    in.points[6].trusted = false;
+
+    auto fit = fitSweep(in);
+    auto reference = fitSweep(others);
+    ASSERT_TRUE(fit) << fit.error().describe();
+    ASSERT_TRUE(reference) << reference.error().describe();
+    EXPECT_EQ(fit->leftOut, (std::vector<std::size_t>{2, 6}));
+    EXPECT_TRUE(reference->leftOut.empty());
+    EXPECT_EQ(fit->points, 7u);
+    EXPECT_DOUBLE_EQ(fit->slopeDegPerPsPerFs, reference->slopeDegPerPsPerFs);
+    EXPECT_DOUBLE_EQ(fit->slopeStderr, reference->slopeStderr);
+    EXPECT_DOUBLE_EQ(fit->timeZeroFs, reference->timeZeroFs);
+    EXPECT_DOUBLE_EQ(fit->reducedChi2, reference->reducedChi2);
+    // Every input point has its residual; the left-out ones against the others' line.
+    ASSERT_EQ(fit->residualsDegPerPs.size(), 9u);
+    for (std::size_t i : {std::size_t{2}, std::size_t{6}}) {
+        const SweepPoint& p = in.points[i];
+        const double line = fit->slopeDegPerPsPerFs * (p.delayFs - fit->timeZeroFs);
+        EXPECT_NEAR(fit->residualsDegPerPs[i], p.omegaDegPerPs - line, 1e-12);
+    }
+    EXPECT_NEAR(fit->residualsDegPerPs[0], reference->residualsDegPerPs[0], 1e-12);
+    // And what it would have been with them in: visibly pulled.
+    SweepFitInput all = in;
+    for (auto& p : all.points) p.trusted = true;
+    auto pulled = fitSweep(all);
+    ASSERT_TRUE(pulled);
+    EXPECT_GT(std::abs(pulled->slopeDegPerPsPerFs - slope), 3 * fit->slopeStderr);
+    EXPECT_LT(std::abs(fit->slopeDegPerPsPerFs - slope), 3 * fit->slopeStderr);
+}
+
+TEST(SweepFit, FewerThanThreeTrustedPointsIsAnErrorThatSaysSo) {
+    auto in = exactLine(0.04, 0, 0.01, delaysAcross(-50, 50, 5));
+    in.points[0].trusted = in.points[1].trusted = in.points[4].trusted = false;
+    auto r = fitSweep(in);
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().code, ErrorCode::kInvalidParams);
+    EXPECT_EQ(fieldOf(r), "points");
+    EXPECT_NE(r.error().describe().find("2 of 5 points are trusted"), std::string::npos)
+        << r.error().describe();
+
+    // Three trusted points, all at one delay: no line through them.
+    in = exactLine(0.04, 0, 0.01, {-50, 20, 20, 20, 50});
+    in.points[0].trusted = in.points[4].trusted = false;
+    r = fitSweep(in);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().describe().find("different delays"), std::string::npos);
+}
+
 TEST(SweepFit, BadInputNamesTheField) {
     const auto good = exactLine(0.04, 0, 0.01, delaysAcross(-50, 50, 5));
 

@@ -57,14 +57,35 @@ Status validateInput(const SweepFitInput& in) {
                                         "a finite standard error ≥ 0 (0 or NaN: unknown)", s);
         }
     }
-    const double first = in.points.front().delayFs;
-    bool spread = false;
-    for (const SweepPoint& p : in.points) spread = spread || p.delayFs != first;
-    if (!spread) {
-        return Error::invalidParams("points", "at least two different delays",
-                                    std::string("every point at ") + toString(first) + " fs");
-    }
     return ok();
+}
+
+// The trusted points, which the line is fitted to: at least 3, at two delays or more.
+Expected<std::vector<SweepPoint>> trustedPoints(const std::vector<SweepPoint>& all) {
+    std::vector<SweepPoint> used;
+    for (const SweepPoint& p : all) {
+        if (p.trusted) used.push_back(p);
+    }
+    if (used.size() < 3) {
+        std::string got = std::to_string(used.size());
+        got += " of ";
+        got += std::to_string(all.size());
+        got += " points are trusted";
+        return Error::invalidParams(
+            "points", "at least 3 trusted sweep points (untrusted ones are left out: take more "
+                      "shots, or find why their analysis is untrusted)",
+            got);
+    }
+    const double first = used.front().delayFs;
+    bool spread = false;
+    for (const SweepPoint& p : used) spread = spread || p.delayFs != first;
+    if (!spread) {
+        std::string got = "every trusted point at ";
+        got += toString(first);
+        got += " fs";
+        return Error::invalidParams("points", "at least two different delays", got);
+    }
+    return used;
 }
 
 bool allStderrsKnown(const std::vector<SweepPoint>& points) {
@@ -78,7 +99,9 @@ bool allStderrsKnown(const std::vector<SweepPoint>& points) {
 
 Expected<SweepFit> fitSweep(const SweepFitInput& input) {
     CUP_TRY(validateInput(input));
-    const auto& pts = input.points;
+    auto trusted = trustedPoints(input.points);
+    if (!trusted) return fail(std::move(trusted).error());
+    const std::vector<SweepPoint>& pts = *trusted;
     const bool weighted = allStderrsKnown(pts);
     auto weight = [weighted](const SweepPoint& p) {
         return weighted ? 1.0 / (p.omegaStderrDegPerPs * p.omegaStderrDegPerPs) : 1.0;
@@ -117,11 +140,16 @@ Expected<SweepFit> fitSweep(const SweepFitInput& input) {
     SweepFit fit{};
     fit.points = pts.size();
     double chi2 = 0;
-    fit.residualsDegPerPs.reserve(pts.size());
-    for (const SweepPoint& p : pts) {
+    fit.residualsDegPerPs.reserve(input.points.size());
+    for (std::size_t i = 0; i < input.points.size(); ++i) {
+        const SweepPoint& p = input.points[i];
         const double r = p.omegaDegPerPs - (a + b * (p.delayFs - centre));
         fit.residualsDegPerPs.push_back(r);
-        chi2 += weight(p) * r * r;
+        if (p.trusted) {
+            chi2 += weight(p) * r * r;
+        } else {
+            fit.leftOut.push_back(i);
+        }
     }
     fit.reducedChi2 = chi2 / static_cast<double>(pts.size() - 2);
     // Known stderrs: the covariance as it is (reducedChi2 tells whether they fit the scatter).

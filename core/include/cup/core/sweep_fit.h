@@ -16,7 +16,12 @@
 // (reducedChi2 then is that variance in (°/ps)²; with 3 points it rests on one degree of
 // freedom).
 //
-// Errors (invalid_params, `field` names what): fewer than 3 points; every point at the same
+// Untrusted points (a shot whose Ω the daemon did not trust, e.g. the reconstruction route's:
+// biased by tens of per cent) are left out of the line, not down-weighted: their stated stderr
+// is an estimate of a bias, which no weight turns into an unbiased point. `leftOut` names them
+// and they keep a residual against the line of the others.
+//
+// Errors (invalid_params, `field` names what): fewer than 3 trusted points; every point at the same
 // delay; l1 == l2; a non-finite delay or Ω; a negative or infinite stderr; tauPs not positive
 // and finite; a zero slope (no time zero). A slope whose chirp cannot come from eq. 5 with the
 // given τ is no error: τ0 is then what eq. 5 gives and the propagated stderr as well.
@@ -32,6 +37,7 @@ struct SweepPoint {
     double delayFs;
     double omegaDegPerPs;
     double omegaStderrDegPerPs;  // 0 or NaN: unknown (the fit is then unweighted)
+    bool trusted = true;         // false: left out of the fit, listed in SweepFit::leftOut
 };
 
 struct SweepFitInput {
@@ -46,9 +52,10 @@ struct SweepFit {
     double timeZeroFs, timeZeroStderrFs;     // δt where Ω = 0
     double chirpRadPerPs2, chirpStderr;      // C = slope · (l1 − l2), in rad/ps²
     double tau0FsEstimate, tau0StderrFs;     // eq. 5 inverted with the configured τ
-    std::vector<double> residualsDegPerPs;   // one per input point, same order
-    double reducedChi2;
-    std::size_t points;
+    std::vector<double> residualsDegPerPs;   // one per input point, same order (left-out too)
+    double reducedChi2;                      // over the fitted points
+    std::size_t points;                      // fitted (trusted) points
+    std::vector<std::size_t> leftOut;        // indices into the input of the untrusted points
 };
 
 Expected<SweepFit> fitSweep(const SweepFitInput& input);  // invalid_params for < 3 points, etc.
