@@ -29,6 +29,7 @@ add_library(cup_daemon STATIC
     src/shot/shot_pipeline.cpp
     src/sweep/sweep_manager.cpp
     src/sweep/sweep_plan.cpp
+    src/sweep/sweep_points.cpp
     src/sweep/sweep_record.cpp
     src/sweep/sweep_state.cpp
 )

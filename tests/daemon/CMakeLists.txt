@@ -8,6 +8,7 @@ cup_add_test_executable(daemon_tests unit
         shot_store_test.cpp
         shot_fixtures.cpp
         sweep_plan_test.cpp
+        sweep_points_test.cpp
         sweep_record_test.cpp
         sweep_state_test.cpp
         pictures_test.cpp

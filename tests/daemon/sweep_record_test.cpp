@@ -32,6 +32,7 @@ SweepRecord sample() {
     p.delayFs = -20;
     p.shotIds = {"a-1", "a-2"};
     p.files = {"/d/shots/a-1.h5", "/d/shots/a-2.h5"};
+    p.untrustedShotIds = {"a-2"};
     p.omegaDegPerPs = -0.83;
     p.omegaStderrDegPerPs = 0.002;
     p.theoryOmegaDegPerPs = -0.8274;
@@ -43,6 +44,7 @@ SweepRecord sample() {
     q.index = 1;
     q.delayFs = 0;
     q.status = "failed";  // not analysed: Ω stays NaN (null in JSON)
+    q.trusted = false;
     r.points.push_back(q);
     return r;
 }
@@ -68,6 +70,9 @@ TEST(SweepRecord, SavedAndLoadedBackFieldForField) {
     ASSERT_EQ(back->points.size(), 2u);
     EXPECT_EQ(back->points[0].shotIds, r.points[0].shotIds);
     EXPECT_EQ(back->points[0].files, r.points[0].files);
+    EXPECT_EQ(back->points[0].untrustedShotIds, std::vector<std::string>{"a-2"});
+    EXPECT_TRUE(back->points[0].trusted);
+    EXPECT_FALSE(back->points[1].trusted);
     EXPECT_DOUBLE_EQ(back->points[0].omegaDegPerPs, -0.83);
     EXPECT_DOUBLE_EQ(back->points[0].omegaStderrDegPerPs, 0.002);
     EXPECT_EQ(back->points[0].attempts, 3);

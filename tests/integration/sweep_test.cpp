@@ -186,10 +186,10 @@ TEST_F(Sweep, SlowEveryPointIsOnDiskWhenItsEventArrivesAndTheFitFollows) {
     const Json& fit = s["fit"];
     for (const char* key : {"slope_deg_per_ps_per_fs", "slope_stderr", "time_zero_fs", "time_zero_stderr_fs",
                             "chirp_rad_per_ps2", "chirp_stderr", "tau0_fs_estimate", "tau0_stderr_fs",
-                            "residuals_deg_per_ps", "reduced_chi2", "points"}) {
+                            "residuals_deg_per_ps", "reduced_chi2", "points", "left_out"}) {
         EXPECT_TRUE(fit.contains(key)) << key << " in " << fit.dump();
     }
-    EXPECT_EQ(fit["points"], 5);
+    EXPECT_EQ(fit["points"], 5) << "every shot of the default world is a trusted fit: " << fit["left_out"];
     EXPECT_EQ(fit["residuals_deg_per_ps"].size(), 5u);
     ASSERT_TRUE(s["plot"].is_string()) << "the Ω-vs-δt picture, drawn when the run ended";
     EXPECT_GT(std::filesystem::file_size(s["plot"].get<std::string>()), 1000u);

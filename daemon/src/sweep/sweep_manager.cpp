@@ -15,6 +15,7 @@
 #include "../pictures/sweep_plot.h"
 #include "../shot/shot_pipeline.h"
 #include "../storage/atomic_file.h"
+#include "sweep_points.h"
 
 namespace cup::daemon::sweep {
 
@@ -28,8 +29,6 @@ constexpr const char* kShotKeys[] = {"reconstruct", "analyze", "algorithm", "ite
 // Attributes, summary JSON and HDF5's own structures of one shot file, beyond its datasets.
 constexpr std::uintmax_t kShotFileOverheadBytes = 256 * 1024;
 
-Json number(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
-
 core::LightSpringSource sourceOf(const Json& recorded) {
     Json keys = Json::object();
     for (const char* key : {"l1", "l2", "tau_ps", "tau0_fs"}) {
@@ -42,51 +41,6 @@ core::LightSpringSource sourceOf(const Json& recorded) {
 double theoryOmega(const core::LightSpringSource& source, double delayFs, double frameIntervalPs) {
     auto t = core::rotationTheory(source, units::fsToSeconds(delayFs), units::psToSeconds(frameIntervalPs));
     return t ? units::radPerSecondToDegPerPs(t->omega) : std::numeric_limits<double>::quiet_NaN();
-}
-
-// One point's Ω from its shots: weighted by 1/σ² when every shot has a σ, its standard error
-// the larger of the propagated one and the scatter's (shots that disagree beyond their σ).
-void combineShots(const std::vector<double>& omega, const std::vector<double>& stderrs,
-                  double& mean, double& se) {
-    mean = se = std::numeric_limits<double>::quiet_NaN();
-    const std::size_t n = omega.size();
-    if (n == 0) return;
-    bool weighted = true;
-    for (double s : stderrs) weighted = weighted && std::isfinite(s) && s > 0;
-    double sw = 0, swx = 0;
-    for (std::size_t k = 0; k < n; ++k) {
-        const double w = weighted ? 1.0 / (stderrs[k] * stderrs[k]) : 1.0;
-        sw += w;
-        swx += w * omega[k];
-    }
-    mean = swx / sw;
-    double propagated = weighted ? std::sqrt(1.0 / sw) : std::numeric_limits<double>::quiet_NaN();
-    if (n == 1) {
-        se = weighted ? propagated : (std::isfinite(stderrs[0]) ? stderrs[0] : propagated);
-        return;
-    }
-    double ss = 0;
-    for (std::size_t k = 0; k < n; ++k) {
-        const double w = weighted ? 1.0 / (stderrs[k] * stderrs[k]) : 1.0;
-        ss += w * (omega[k] - mean) * (omega[k] - mean);
-    }
-    const double scatter = std::sqrt(ss / (static_cast<double>(n - 1) * sw));
-    se = std::isfinite(propagated) ? std::max(propagated, scatter) : scatter;
-}
-
-Json fitJson(const core::SweepFit& f, const std::vector<double>& delays) {
-    return {{"slope_deg_per_ps_per_fs", number(f.slopeDegPerPsPerFs)},
-            {"slope_stderr", number(f.slopeStderr)},
-            {"time_zero_fs", number(f.timeZeroFs)},
-            {"time_zero_stderr_fs", number(f.timeZeroStderrFs)},
-            {"chirp_rad_per_ps2", number(f.chirpRadPerPs2)},
-            {"chirp_stderr", number(f.chirpStderr)},
-            {"tau0_fs_estimate", number(f.tau0FsEstimate)},
-            {"tau0_stderr_fs", number(f.tau0StderrFs)},
-            {"residuals_deg_per_ps", f.residualsDegPerPs},
-            {"delays_fs", delays},
-            {"reduced_chi2", number(f.reducedChi2)},
-            {"points", f.points}};
 }
 
 Error aborted(const std::string& id, const std::string& why) {
@@ -494,7 +448,7 @@ SweepManager::PointOutcome SweepManager::measurePoint(const std::string& id, std
     point.delayFs = delayFs;
     point.attempts = 0;
     point.theoryOmegaDegPerPs = theoryOmega(source, delayFs, frameIntervalPs);
-    std::vector<double> omegas, stderrs;
+    std::vector<ShotOmega> omegas;
     JobContext shotJob;
     shotJob.id = job.id;
     shotJob.stop = cancel;
@@ -534,42 +488,17 @@ SweepManager::PointOutcome SweepManager::measurePoint(const std::string& id, std
         bus_.publish("shot.done", *shot);
         point.shotIds.push_back(shot->value("shot_id", std::string()));
         if ((*shot)["file"].is_string()) point.files.push_back((*shot)["file"].get<std::string>());
-        const Json a = shot->value("analysis", Json::object());
-        if (a.is_object() && a.contains("omega_deg_per_ps") && a["omega_deg_per_ps"].is_number()) {
-            omegas.push_back(a["omega_deg_per_ps"].get<double>());
-            stderrs.push_back(a.contains("omega_stderr_deg_per_ps") && a["omega_stderr_deg_per_ps"].is_number()
-                                  ? a["omega_stderr_deg_per_ps"].get<double>()
-                                  : std::numeric_limits<double>::quiet_NaN());
-        }
+        if (auto omega = shotOmega(*shot)) omegas.push_back(std::move(*omega));
         ++k;
     }
-    combineShots(omegas, stderrs, point.omegaDegPerPs, point.omegaStderrDegPerPs);
+    combinePoint(omegas, point);
     point.status = "ok";
     return out;
 }
 
-namespace {
-
-// The fit's input: the points that are ok and have an Ω, with the source's charges and τ.
-core::SweepFitInput fitInput(const SweepRecord& r, std::vector<double>& delays) {
-    core::SweepFitInput in;
-    const core::LightSpringSource source = sourceOf(r.source);
-    in.l1 = source.l1;
-    in.l2 = source.l2;
-    in.tauPs = units::secondsToPs(source.tau);
-    for (const auto& p : r.points) {
-        if (p.status != "ok" || !std::isfinite(p.omegaDegPerPs)) continue;
-        in.points.push_back({p.delayFs, p.omegaDegPerPs, p.omegaStderrDegPerPs});
-        delays.push_back(p.delayFs);
-    }
-    return in;
-}
-
-}  // namespace
-
 void SweepManager::updateFit(SweepRecord& r) const {
-    std::vector<double> delays;
-    const core::SweepFitInput in = fitInput(r, delays);
+    std::vector<std::size_t> indices;
+    const core::SweepFitInput in = fitInput(r, sourceOf(r.source), indices);
     if (in.points.size() < 3) return;  // too early for a line with its errors
     auto fit = core::fitSweep(in);
     if (!fit) {
@@ -577,13 +506,13 @@ void SweepManager::updateFit(SweepRecord& r) const {
         r.fitError = fit.error().message;
         return;
     }
-    r.fit = fitJson(*fit, delays);
+    r.fit = fitJson(*fit, r, indices);
     r.fitError.clear();
 }
 
 void SweepManager::drawPlot(SweepRecord& r) const {
-    std::vector<double> delays;
-    const core::SweepFitInput in = fitInput(r, delays);
+    std::vector<std::size_t> indices;
+    const core::SweepFitInput in = fitInput(r, sourceOf(r.source), indices);
     if (in.points.empty()) return;
     std::vector<pictures::SweepPlotPoint> points;
     for (const auto& p : in.points) points.push_back({p.delayFs, p.omegaDegPerPs, p.omegaStderrDegPerPs});

@@ -48,6 +48,8 @@ Json toJson(const PointRecord& p) {
            {"status", p.status},
            {"shot_ids", p.shotIds},
            {"files", p.files},
+           {"trusted", p.trusted},
+           {"untrusted_shot_ids", p.untrustedShotIds},
            {"omega_deg_per_ps", number(p.omegaDegPerPs)},
            {"omega_stderr_deg_per_ps", number(p.omegaStderrDegPerPs)},
            {"theory_omega_deg_per_ps", number(p.theoryOmegaDegPerPs)},
@@ -114,6 +116,8 @@ Expected<SweepRecord> recordFromJson(const Json& j, const std::string& where) {
             point.status = p.at("status").get<std::string>();
             point.shotIds = p.value("shot_ids", std::vector<std::string>{});
             point.files = p.value("files", std::vector<std::string>{});
+            point.trusted = p.value("trusted", true);  // records before the field: as fitted then
+            point.untrustedShotIds = p.value("untrusted_shot_ids", std::vector<std::string>{});
             point.omegaDegPerPs = numberOr(p, "omega_deg_per_ps");
             point.omegaStderrDegPerPs = numberOr(p, "omega_stderr_deg_per_ps");
             point.theoryOmegaDegPerPs = numberOr(p, "theory_omega_deg_per_ps");

@@ -26,6 +26,10 @@ struct PointRecord {
     std::string status = "ok";  // ok | failed
     std::vector<std::string> shotIds;
     std::vector<std::string> files;
+    // Shots whose analysis was untrusted: left out of Ω ± σ (sweep_points.h). With no trusted
+    // shot the point is untrusted and left out of the fit.
+    std::vector<std::string> untrustedShotIds;
+    bool trusted = true;
     double omegaDegPerPs = std::numeric_limits<double>::quiet_NaN();  // NaN: not analysed
     double omegaStderrDegPerPs = std::numeric_limits<double>::quiet_NaN();
     double theoryOmegaDegPerPs = std::numeric_limits<double>::quiet_NaN();
