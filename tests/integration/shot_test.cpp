@@ -53,9 +53,11 @@ TEST_F(Shot, SummaryHasEveryApiFieldAndTheFileExists) {
     const Json& a = s["analysis"];
     for (const char* key : {"method", "petals", "direction", "omega_deg_per_ps", "omega_stderr_deg_per_ps",
                             "theory_omega_deg_per_ps", "relative_error", "recon_omega_deg_per_ps",
-                            "fit", "warnings", "times_ps", "angles_deg"}) {
+                            "fit", "warnings", "times_ps", "angles_deg", "trusted", "recon_bias_deg_per_ps"}) {
         EXPECT_TRUE(a.contains(key)) << key;
     }
+    // The default world's shot is a trusted model fit, and only such a shot is trusted.
+    EXPECT_EQ(a["trusted"], a["method"] == "model-fit") << a.dump();
     for (const char* key : {"reduced_chi2", "parameters", "iterations"}) {
         EXPECT_TRUE(a["fit"].contains(key)) << key;
     }
