@@ -56,6 +56,7 @@ Json analysisJson(const core::ShotAnalysis& a, const std::optional<ShotTimeAxis>
     std::vector<std::string> warnings = pipelineWarnings;
     warnings.insert(warnings.end(), a.warnings.begin(), a.warnings.end());
     return {{"method", a.method},
+            {"trusted", a.trusted},
             {"petals", a.petals},
             {"direction", a.direction},
             {"omega_deg_per_ps", number(a.omegaDegPerPs)},
@@ -66,6 +67,7 @@ Json analysisJson(const core::ShotAnalysis& a, const std::optional<ShotTimeAxis>
             {"relative_error", number(a.relativeError)},
             {"recon_omega_deg_per_ps", optionalNumber(a.reconOmegaDegPerPs)},
             {"fit_omega_deg_per_ps", optionalNumber(a.fitOmegaDegPerPs)},
+            {"recon_bias_deg_per_ps", optionalNumber(a.reconBiasDegPerPs)},
             {"fit",
              {{"reduced_chi2", number(a.reducedChi2Roi)},
               {"reduced_chi2_all", number(a.reducedChi2All)},
