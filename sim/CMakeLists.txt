@@ -9,6 +9,8 @@ add_library(cup_sim STATIC
     src/sweep_renderer.cpp
     src/sensor_blur.cpp
     src/sensor_noise.cpp
+    src/gain_map.cpp
+    src/stray_light.cpp
     src/world.cpp
 )
 add_library(cup::sim ALIAS cup_sim)

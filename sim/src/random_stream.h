@@ -14,6 +14,7 @@ enum class RandomPurpose : std::uint64_t {
     kShot = 1,          // per-shot draws: jitter, phase, ellipticity axis
     kSensorNoise = 2,   // per-shot, per-row photon and read noise
     kFixedPattern = 3,  // per-world, per-row dark offset pattern
+    kGainMap = 4,       // per-world, per-row white noise under the MCP gain map
 };
 
 class RandomStream {

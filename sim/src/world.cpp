@@ -10,11 +10,13 @@
 #include <cup/core/lightspring.h>
 #include <cup/core/units.h>
 
+#include "gain_map.h"
 #include "mask_optics.h"
 #include "random_stream.h"
 #include "sensor_blur.h"
 #include "sensor_noise.h"
 #include "source_model.h"
+#include "stray_light.h"
 #include "sweep_renderer.h"
 
 namespace cup::sim {
@@ -30,18 +32,23 @@ constexpr double kFocusStepsPerTau = 32.0;
 constexpr double kFocusMaxBeatPerStep = 0.5;  // rad
 
 struct ShotDraws {
-    double jitter = 0;  // uniform in [−1, 1)
-    double phase = 0;   // uniform in [0, 1)
-    double axis = 0;    // uniform in [0, 1)
+    double jitter = 0;     // uniform in [−1, 1)
+    double phase = 0;      // uniform in [0, 1)
+    double axis = 0;       // uniform in [0, 1)
+    double arm2Axis = 0;   // uniform in [0, 1)
+    double gradient = 0;   // uniform in [0, 1)
 };
 
-// Always three draws in this order, so switching one knob leaves the others' values alone.
+// Always the same draws in this order (new ones only appended), so switching one knob leaves
+// the others' values alone.
 ShotDraws drawShot(std::uint64_t seed, std::uint64_t shotIndex) {
     RandomStream random(seed, RandomPurpose::kShot, shotIndex, 0);
     ShotDraws d;
     d.jitter = 2.0 * random.uniform() - 1.0;
     d.phase = random.uniform();
     d.axis = random.uniform();
+    d.arm2Axis = random.uniform();
+    d.gradient = random.uniform();
     return d;
 }
 
@@ -96,6 +103,8 @@ World::World(const WorldConfig& config)
       nominalMask_(config_.geometry.height, config_.geometry.width),
       fixedPattern_(makeFixedPattern(sensorRows(config_.geometry), config_.geometry.width,
                                      config_.sensor.fixedPatternRmsAdu, config_.seed)),
+      gainMap_(makeGainMap(sensorRows(config_.geometry), config_.geometry.width,
+                           config_.sensor.mcpGainNonuniformity, config_.seed)),
       streak_(defaultStreakSettings(config_)) {
     nominalMask_.fill(1.0f);
     imagedMask_ =
@@ -188,7 +197,6 @@ struct ShotPlan {
     ShotTruth truth;
     ArmGeometry arm1;
     ArmGeometry arm2;
-    BeamShape shape;
     PulseTiming timing;
 };
 
@@ -213,10 +221,16 @@ ShotPlan planShot(const WorldConfig& config, const StreakSettings& streak,
     t.omega = t.beat / (src.l1 - src.l2);
     t.petalPhase = src.randomPetalPhase ? 2.0 * std::numbers::pi * draws.phase : src.petalPhase;
     t.pulseCentre = src.triggerJitter * draws.jitter;
-    t.ellipticity = src.ellipticity;
+    t.ellipticity = src.perArmEllipticity() ? src.armEllipticity[0] : src.ellipticity;
     // An ellipse repeats after half a turn.
     t.ellipticityAxis =
         src.randomEllipticityAxis ? std::numbers::pi * draws.axis : src.ellipticityAxis;
+    t.arm2Ellipticity = src.perArmEllipticity() ? src.armEllipticity[1] : src.ellipticity;
+    t.arm2EllipticityAxis = !src.perArmEllipticity() ? t.ellipticityAxis
+                            : src.randomEllipticityAxis ? std::numbers::pi * draws.arm2Axis
+                                                        : src.ellipticityAxis;
+    t.wavefrontCurvature = src.wavefrontCurvature;
+    t.gradientDirection = 2.0 * std::numbers::pi * draws.gradient;
     t.arm1CentreColumn = (static_cast<double>(g.width) - 1) / 2 + src.beamCentreOffset.x;
     t.arm1CentreRow = (static_cast<double>(g.height) - 1) / 2 + src.beamCentreOffset.y;
     t.arm2CentreColumn = t.arm1CentreColumn + src.arm2Offset.x;
@@ -227,10 +241,20 @@ ShotPlan planShot(const WorldConfig& config, const StreakSettings& streak,
     t.arm2RadiusPx = t.arm1RadiusPx * src.arm2RadiusRatio;
     t.arm2AmplitudeRatio = src.arm2AmplitudeRatio;
 
-    plan.arm1 = {src.l1, 1.0, t.arm1RadiusPx, t.arm1CentreColumn, t.arm1CentreRow};
-    plan.arm2 = {src.l2, t.arm2AmplitudeRatio, t.arm2RadiusPx, t.arm2CentreColumn, t.arm2CentreRow};
-    plan.shape = {t.ellipticity, t.ellipticityAxis};
-    plan.timing = {src.tau, t.pulseCentre, t.trueDelay, t.beat, t.petalPhase};
+    plan.arm1 = {src.l1,           1.0,
+                 t.arm1RadiusPx,   t.arm1CentreColumn,
+                 t.arm1CentreRow,  {t.ellipticity, t.ellipticityAxis},
+                 0.0};
+    plan.arm2 = {src.l2,
+                 t.arm2AmplitudeRatio,
+                 t.arm2RadiusPx,
+                 t.arm2CentreColumn,
+                 t.arm2CentreRow,
+                 {t.arm2Ellipticity, t.arm2EllipticityAxis},
+                 t.wavefrontCurvature};
+    plan.timing = {src.tau, t.pulseCentre, t.trueDelay, t.beat, t.petalPhase,
+                   src.envelope == PulseEnvelope::kSech2 ? EnvelopeShape::kSech2
+                                                         : EnvelopeShape::kGaussian};
     return plan;
 }
 
@@ -259,9 +283,12 @@ std::vector<SweepSample> operateSamples(const WorldConfig& config, double frameI
 SweepSample focusSample(const PulseTiming& timing, double frameInterval, int substeps) {
     double step = std::min(frameInterval / substeps, timing.tau / kFocusStepsPerTau);
     if (timing.beat != 0) step = std::min(step, kFocusMaxBeatPerStep / std::abs(timing.beat));
-    const double span = 2.0 * kFocusSpanInTaus * timing.tau;
-    const auto count = static_cast<std::size_t>(std::ceil(span / step));
-    const double start = timing.pulseCentre - kFocusSpanInTaus * timing.tau;
+    // sech²'s exponential tails fall more slowly than a Gaussian's: twice the span takes them
+    // to the same 1e-5.
+    const double halfSpan = (timing.envelope == EnvelopeShape::kSech2 ? 2.0 : 1.0) *
+                            kFocusSpanInTaus * timing.tau;
+    const auto count = static_cast<std::size_t>(std::ceil(2.0 * halfSpan / step));
+    const double start = timing.pulseCentre - halfSpan;
     SweepSample sample;
     for (std::size_t q = 0; q < count; ++q) {
         const auto w = timing.weights(start + (static_cast<double>(q) + 0.5) * step);
@@ -277,7 +304,7 @@ namespace {
 // Each exposure writes the expected photocathode e⁻ and returns its photon scale.
 double exposeLightSpring(const WorldConfig& config, const ShotPlan& plan,
                          const core::Image& imagedMask, bool focus, core::Image& photoelectrons) {
-    const LightSpringBasis basis = lightSpringBasis(plan.arm1, plan.arm2, plan.shape, imagedMask);
+    const LightSpringBasis basis = lightSpringBasis(plan.arm1, plan.arm2, imagedMask);
     const std::array<const core::Image*, 4> images{&basis.arm1, &basis.arm2, &basis.beatCos,
                                                    &basis.beatSin};
     const double frameInterval = plan.truth.frameInterval;
@@ -358,6 +385,12 @@ Expected<Shot> World::render(std::uint64_t shotIndex) const {
     shot.truth = plan.truth;
     shot.truth.photonScale = photonScale;
     shot.truth.peakPhotoelectrons = peakOf(photoelectrons);
+    if (streak_.shutterOpen && illumination_.kind == IlluminationKind::kLightSpring) {
+        addStrayLightRamp(photoelectrons,
+                          config_.optics.backgroundGradient * config_.sensor.peakPhotoelectrons,
+                          plan.truth.gradientDirection);
+    }
+    if (gainMap_.size() > 0) multiply(photoelectrons, gainMap_);
     shot.frame = digitise(photoelectrons, shot.truth.mcpMultiplier, config_.sensor, fixedPattern_,
                           config_.seed, shotIndex);
     scaleImage(photoelectrons, shot.truth.mcpMultiplier);
@@ -381,7 +414,7 @@ Expected<core::Cube> World::sceneFrames(std::uint64_t shotIndex) const {
                                    mcpMultiplier(), shotIndex);
     core::Image open(g.height, g.width);
     open.fill(1.0f);
-    const LightSpringBasis basis = lightSpringBasis(plan.arm1, plan.arm2, plan.shape, open);
+    const LightSpringBasis basis = lightSpringBasis(plan.arm1, plan.arm2, open);
     const std::array<const core::Image*, 4> images{&basis.arm1, &basis.arm2, &basis.beatCos,
                                                    &basis.beatSin};
     const int substeps = std::max(config_.sweep.substepsPerFrame, 1);

@@ -20,6 +20,10 @@ constexpr double kMaxEllipticity = 0.5;
 constexpr double kMaxBlurSigmaPx = 10;
 constexpr double kMaxOffsetPx = 64;
 constexpr double kMaxAdu = 65535;
+// Beyond these the effect is no longer a flaw of a working instrument but a broken one.
+constexpr double kMaxCurvature = 20;  // rad at the beam radius
+constexpr double kMaxGradient = 1;    // × the peak across the sensor
+constexpr double kMaxGainNonuniformity = 0.5;
 
 bool finite(double v) { return std::isfinite(v); }
 
@@ -95,6 +99,18 @@ Status validateSource(const SourceConfig& s) {
     }
     CUP_TRY(requireRange(units::secondsToPs(s.triggerJitter), 0, 1e6, "trigger_jitter_ps",
                          "a jitter half-width ≥ 0 ps"));
+    for (double e : s.armEllipticity) {
+        CUP_TRY(requireRange(e, 0, kMaxEllipticity, "arm_ellipticity",
+                             "[ε1, ε2], each between 0 and 0.5"));
+    }
+    if (s.perArmEllipticity() && s.ellipticity != 0) {
+        return Error::invalidParams("arm_ellipticity",
+                                    "either `ellipticity` (both arms) or `arm_ellipticity` (each "
+                                    "arm its own), not both: set ellipticity to 0",
+                                    s.ellipticity);
+    }
+    CUP_TRY(requireRange(s.wavefrontCurvature, -kMaxCurvature, kMaxCurvature,
+                         "wavefront_curvature_rad", "a curvature phase within ±20 rad"));
     return ok();
 }
 
@@ -103,7 +119,9 @@ Status validateOptics(const OpticsConfig& o) {
                          "a blur σ between 0 and 10 px"));
     CUP_TRY(requireRange(o.maskBlurSigmaPx, 0, kMaxBlurSigmaPx, "mask_blur_sigma_px",
                          "a blur σ between 0 and 10 px"));
-    return requireOffset(o.maskRegistration, kMaxOffsetPx, "mask_registration_px");
+    CUP_TRY(requireOffset(o.maskRegistration, kMaxOffsetPx, "mask_registration_px"));
+    return requireRange(o.backgroundGradient, 0, kMaxGradient, "background_gradient",
+                        "a stray-light ramp between 0 and 1 × the peak");
 }
 
 Status validateSensor(const SensorConfig& s) {
@@ -121,6 +139,8 @@ Status validateSensor(const SensorConfig& s) {
     CUP_TRY(requireRange(s.fixedPatternRmsAdu, 0, kMaxAdu, "fixed_pattern_rms_adu",
                          "a fixed-pattern rms ≥ 0 ADU"));
     CUP_TRY(requireRange(s.gainAduPerE, 1e-6, 1e6, "gain_adu_per_e", "a positive gain"));
+    CUP_TRY(requireRange(s.mcpGainNonuniformity, 0, kMaxGainNonuniformity,
+                         "mcp_gain_nonuniformity", "a gain map rms between 0 and 0.5"));
     return ok();
 }
 
@@ -152,7 +172,10 @@ WorldConfig effectiveConfig(const WorldConfig& config) {
     c.source.petalPhase = 0;
     c.source.randomPetalPhase = false;
     c.source.triggerJitter = 0;
-    c.optics = {0, 0, {}};
+    c.source.armEllipticity = {0, 0};
+    c.source.wavefrontCurvature = 0;
+    c.optics = {0, 0, {}, 0};
+    c.sensor.mcpGainNonuniformity = 0;
     c.sensor.photonNoise = false;
     c.sensor.excessNoiseFactor = 1;
     c.sensor.readNoiseE = 0;
@@ -171,6 +194,10 @@ Status validate(const WorldConfig& config) {
     CUP_TRY(validateOptics(config.optics));
     CUP_TRY(validateSensor(config.sensor));
     return validateSweep(config.sweep);
+}
+
+const char* envelopeName(PulseEnvelope envelope) {
+    return envelope == PulseEnvelope::kSech2 ? "sech2" : "gaussian";
 }
 
 std::size_t sensorRows(const WorldGeometry& g) {

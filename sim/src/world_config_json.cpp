@@ -56,7 +56,13 @@ Status readSource(const ConfigFields& f, SourceConfig& s) {
     CUP_TRY(f.read("random_ellipticity_axis", s.randomEllipticityAxis));
     CUP_TRY(readScaled(f, "petal_phase_deg", s.petalPhase, units::degToRad(1.0)));
     CUP_TRY(f.read("random_petal_phase", s.randomPetalPhase));
-    return readScaled(f, "trigger_jitter_ps", s.triggerJitter, units::kPicosecond);
+    CUP_TRY(readScaled(f, "trigger_jitter_ps", s.triggerJitter, units::kPicosecond));
+    CUP_TRY(f.readArray("arm_ellipticity", s.armEllipticity, -kAny, kAny));
+    CUP_TRY(f.read("wavefront_curvature_rad", s.wavefrontCurvature, -kAny, kAny));
+    std::string envelope = envelopeName(s.envelope);
+    CUP_TRY(f.readChoice("envelope", envelope, {"gaussian", "sech2"}));
+    s.envelope = envelope == "sech2" ? PulseEnvelope::kSech2 : PulseEnvelope::kGaussian;
+    return ok();
 }
 
 Status readSensorAndSweep(const ConfigFields& f, WorldConfig& c) {
@@ -118,7 +124,12 @@ Expected<WorldConfig> parseWorldConfig(const Json& world, const std::string& whe
                                       "gain_adu_per_e",
                                       "sweep_substeps",
                                       "mcp_gain_reference",
-                                      "mcp_gain_steps_per_decade"});
+                                      "mcp_gain_steps_per_decade",
+                                      "arm_ellipticity",
+                                      "wavefront_curvature_rad",
+                                      "envelope",
+                                      "background_gradient",
+                                      "mcp_gain_nonuniformity"});
     if (!opened) return fail(std::move(opened).error());
     const ConfigFields& f = *opened;
     WorldConfig c;
@@ -131,6 +142,8 @@ Expected<WorldConfig> parseWorldConfig(const Json& world, const std::string& whe
     CUP_TRY(f.read("sensor_blur_sigma_px", c.optics.sensorBlurSigmaPx, -kAny, kAny));
     CUP_TRY(f.read("mask_blur_sigma_px", c.optics.maskBlurSigmaPx, -kAny, kAny));
     CUP_TRY(readOffset(f, "mask_registration_px", c.optics.maskRegistration));
+    CUP_TRY(f.read("background_gradient", c.optics.backgroundGradient, -kAny, kAny));
+    CUP_TRY(f.read("mcp_gain_nonuniformity", c.sensor.mcpGainNonuniformity, -kAny, kAny));
     CUP_TRY(readSensorAndSweep(f, c));
     if (auto valid = validate(effectiveConfig(c)); !valid) {
         return fail(drivers::prefixField(std::move(valid).error(), where));
@@ -179,6 +192,11 @@ Json worldConfigToJson(const WorldConfig& c) {
         {"sweep_substeps", c.sweep.substepsPerFrame},
         {"mcp_gain_reference", c.sweep.mcpGainReference},
         {"mcp_gain_steps_per_decade", c.sweep.mcpGainStepsPerDecade},
+        {"arm_ellipticity", Json::array({s.armEllipticity[0], s.armEllipticity[1]})},
+        {"wavefront_curvature_rad", s.wavefrontCurvature},
+        {"envelope", envelopeName(s.envelope)},
+        {"background_gradient", c.optics.backgroundGradient},
+        {"mcp_gain_nonuniformity", c.sensor.mcpGainNonuniformity},
     };
 }
 

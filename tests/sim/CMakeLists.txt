@@ -9,6 +9,7 @@ cup_add_test_executable(sim_tests sim
         world_optics_test.cpp
         world_source_test.cpp
         world_config_test.cpp
+        world_effects_test.cpp
         lab_config_test.cpp
     LIBS cup::sim cup::core PkgConfig::MODBUS)
 

@@ -22,6 +22,8 @@
 //   and no shift: the nominal mask exactly). Mirrors outside the H × W pattern are off.
 // - Sensor blur: a sampled, normalised Gaussian on the sensor after the sweep; light blurred
 //   off the sensor is lost.
+// - Then, on the photocathode image: stray light (background_gradient, light-spring shots
+//   only) and the MCP's gain map (every shot), before the noise (world_config.h).
 // - Randomness: a shot's random draws (jitter, phase, axis, noise) come from counter-based
 //   streams of (seed, shot index), so shot k is the same whatever was rendered before it and
 //   however many threads render it. The fixed pattern comes from the seed alone.
@@ -58,6 +60,12 @@ struct ShotTruth {
     double pulseCentre = 0;     // t_p against the window centre (trigger jitter), s
     double ellipticity = 0;
     double ellipticityAxis = 0;  // rad, counter-clockwise from +x (y up)
+    double arm2Ellipticity = 0;  // arm 1's are the two above
+    double arm2EllipticityAxis = 0;
+    double wavefrontCurvature = 0;  // κ, rad
+    // The stray-light ramp's direction of rise, rad, counter-clockwise from +x (y up); drawn on
+    // every shot, used where background_gradient > 0.
+    double gradientDirection = 0;
     double arm1CentreColumn = 0, arm1CentreRow = 0;
     double arm2CentreColumn = 0, arm2CentreRow = 0;
     double arm1RadiusPx = 0, arm2RadiusPx = 0;
@@ -118,6 +126,8 @@ public:
 
     // The dark offset's fixed pattern (ADU, sensor shape), identical in every frame.
     const core::Image& fixedPattern() const { return fixedPattern_; }
+    // The MCP's gain map 1 + σ·n (sensor shape); empty when mcp_gain_nonuniformity is 0.
+    const core::Image& gainMap() const { return gainMap_; }
 
 private:
     explicit World(const WorldConfig& config);
@@ -126,6 +136,7 @@ private:
     core::Image nominalMask_;
     core::Image imagedMask_;
     core::Image fixedPattern_;
+    core::Image gainMap_;  // empty when the MCP is uniform
     StreakSettings streak_;
     Illumination illumination_;
     double commandedDelay_ = 0;

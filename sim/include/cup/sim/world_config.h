@@ -50,6 +50,14 @@
 // | sweep_substeps              | sweep.substepsPerFrame                | 8            | 1     |
 // | mcp_gain_reference          | sweep.mcpGainReference                | 40           | —     |
 // | mcp_gain_steps_per_decade   | sweep.mcpGainStepsPerDecade           | 20           | —     |
+// What real instruments add beyond core's model (PHYSICS.md, "Beyond the default world"); off
+// by default, and off under "ideal":
+// | arm_ellipticity [ε1, ε2]    | source.armEllipticity (replaces       | [0, 0]       | [0,0] |
+// |                             |   `ellipticity` per arm, see below)   |              |       |
+// | wavefront_curvature_rad     | source.wavefrontCurvature (κ)         | 0            | 0     |
+// | envelope                    | source.envelope: gaussian | sech2     | gaussian     | —     |
+// | background_gradient         | optics.backgroundGradient (g)         | 0            | 0     |
+// | mcp_gain_nonuniformity      | sensor.mcpGainNonuniformity (σ)       | 0            | 0     |
 //
 // (*) The default streak time range is frames × frame_interval_ps; the streak unit's
 //     `Time Range` then sets the frame interval (streak_settings.h).
@@ -66,12 +74,27 @@
 // Ellipticity: the round beam is stretched by (1 + ε) along the axis and compressed by
 // 1/(1 + ε) across it (area kept), amplitude and phase alike; the axis is measured
 // counter-clockwise from +x with y up.
+// Per-arm ellipticity: with arm_ellipticity ≠ [0, 0] arm k is stretched by its own ε_k (and
+// `ellipticity` must be 0); arm 1's axis is the common one, arm 2's its own, drawn per shot as
+// the common one is (or ellipticity_axis_deg for both when not random).
+// Wavefront curvature: arm 2's field carries an extra phase κ·(r/w2)² (r from arm 2's centre in
+// its round frame, w2 its radius) against arm 1, so the petals wind into spirals: at radius r
+// they sit κ(r/w2)²/(l1 − l2) further counter-clockwise (y up).
+// Envelope: the field envelope is exp(−2 ln2 t²/τ²) (gaussian) or sech(t/T0) with
+// T0 = τ / (2 ln(1 + √2)) (sech2): the same intensity FWHM τ.
+// Background gradient: stray laser light on the photocathode during a light-spring shot, a
+// plane rising from 0 to g × peak_photoelectrons across the sensor along a direction drawn per
+// shot (ShotTruth::gradientDirection, counter-clockwise from +x, y up).
+// MCP gain nonuniformity: everything the photocathode sends on is multiplied by 1 + σ·n(x, y),
+// n a smooth Gaussian random field over the sensor (zero mean, unit rms over its pixels,
+// autocorrelation exp(−d²/ℓ²) with ℓ = W/8), fixed by the world's seed; 1 + σ·n is clipped at 0.
 // Noise: n ~ Poisson(λ), MCP output ~ Gamma(n/(F−1), F−1) (mean n, variance F·λ overall),
 // times the MCP multiplier, plus Gaussian read noise (e⁻), times the gain, plus the dark offset
 // and its fixed pattern, rounded and clipped to 0..65535. Under `ideal` the frame is the
 // expected image rounded to ADU (gain 1 ADU/e⁻, no offset); uint16 still clips at 65535, so use
 // Shot::expectedElectrons for exact values.
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 
@@ -92,6 +115,8 @@ struct WorldGeometry {
     double shearPixelsPerFrame = 1;  // along rows; the sensor has H + ⌈s(B−1)⌉ rows
 };
 
+enum class PulseEnvelope { kGaussian, kSech2 };
+
 struct SourceConfig {
     int l1 = 1;
     int l2 = -1;
@@ -108,6 +133,11 @@ struct SourceConfig {
     double petalPhase = 0;  // rad, at the pulse peak; used when randomPetalPhase is false
     bool randomPetalPhase = true;
     double triggerJitter = 3e-12;  // s: pulse peak uniform in ± this around the window centre
+    std::array<double, 2> armEllipticity{0, 0};  // [ε1, ε2]; [0, 0]: `ellipticity` for both
+    double wavefrontCurvature = 0;               // κ, rad: arm 2's extra phase at r = w2
+    PulseEnvelope envelope = PulseEnvelope::kGaussian;
+
+    bool perArmEllipticity() const { return armEllipticity[0] != 0 || armEllipticity[1] != 0; }
 };
 
 struct InterferometerConfig {
@@ -121,6 +151,7 @@ struct OpticsConfig {
     double sensorBlurSigmaPx = 0.6;            // Gaussian on the sensor, after the sweep
     double maskBlurSigmaPx = 0.3;              // Gaussian on the DMD's image on the scene grid
     PixelOffset maskRegistration{0.2, -0.15};  // the imaged mask against the nominal one
+    double backgroundGradient = 0;  // g: stray light, a ramp of g × the peak across the sensor
 };
 
 struct SensorConfig {
@@ -133,6 +164,7 @@ struct SensorConfig {
     double darkOffsetAdu = 100;
     double fixedPatternRmsAdu = 2;
     double gainAduPerE = 0.5;
+    double mcpGainNonuniformity = 0;  // σ: rms of the MCP's smooth gain map
 };
 
 struct SweepConfig {
@@ -161,5 +193,8 @@ Status validate(const WorldConfig& config);
 
 // Rows of the streak camera's sensor: H + ⌈s (B − 1)⌉ (columns: W).
 std::size_t sensorRows(const WorldGeometry& geometry);
+
+// The envelope's config name ("gaussian", "sech2").
+const char* envelopeName(PulseEnvelope envelope);
 
 }  // namespace cup::sim
