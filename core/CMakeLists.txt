@@ -45,6 +45,7 @@ add_library(cup_core STATIC
     src/analysis/model_fit_solver.cpp
     src/analysis/model_fit_covariance.cpp
     src/analysis/model_fit_report.cpp
+    src/analysis/model_fit_structure.cpp
     src/analysis/model_fit_stages.cpp
     src/analysis/shot_analysis.cpp
     src/analysis/sweep_fit.cpp

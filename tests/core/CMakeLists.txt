@@ -15,6 +15,7 @@ cup_add_test_executable(core_tests unit
         rotation_analysis_test.cpp
         calibration_test.cpp
         model_fit_test.cpp
+        model_fit_structure_test.cpp
         shot_analysis_test.cpp
         sweep_fit_test.cpp
         photon_transfer_test.cpp

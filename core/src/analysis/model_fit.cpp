@@ -14,6 +14,7 @@
 #include "analysis/model_fit_spatial.h"
 #include "analysis/model_fit_stages.h"
 #include "analysis/model_fit_start.h"
+#include "analysis/model_fit_structure.h"
 #include "analysis/model_fit_temporal.h"
 
 namespace cup::core {
@@ -57,8 +58,9 @@ const FittedParameter* ModelFitResult::parameter(std::string_view name) const {
 Expected<ModelFitResult> fitLightSpring(const ModelFitInput& in) {
     const auto began = std::chrono::steady_clock::now();
     CUP_TRY(fit::validateInput(in));
-    const fit::ModelContext context =
+    fit::ModelContext context =
         fit::makeContext(in.source, in.geometry, in.mask.height(), in.mask.width());
+    context.sech2Envelope = in.envelope == PulseEnvelopeShape::kSech2;
     const fit::NoiseModel noise = fit::makeNoiseModel(in.noise);
 
     const fit::StartGuess start = fit::initialGuess(in, context, noise);
@@ -136,7 +138,33 @@ Expected<ModelFitResult> fitLightSpring(const ModelFitInput& in) {
         result.warnings.insert(result.warnings.begin(),
                                "no light stands out of the noise in this frame");
         result.trusted = false;
+    } else if (in.options.removeBackgroundGradient) {
+        // Stray light: a gradient where no light spring is, which the constant background
+        // cannot follow under the petals either. Taken out, the frame is fitted again.
+        const fit::BackgroundPlane plane = fit::outsidePlane(in, final.model->region());
+        if (plane.significant()) {
+            ModelFitInput flattened = in;
+            flattened.measurement = fit::withoutGradient(in.measurement, plane);
+            flattened.options.removeBackgroundGradient = false;
+            auto again = fitLightSpring(flattened);
+            if (again) {
+                again->iterations += result.iterations;
+                again->warnings.insert(
+                    again->warnings.begin(),
+                    "a background gradient of " + fit::formatNumber(plane.riseAcrossFrame) +
+                        " ADU across the frame (stray light?) was measured where no light "
+                        "spring is, taken out, and the frame fitted again");
+                again->seconds = std::chrono::duration<double>(
+                                     std::chrono::steady_clock::now() - began)
+                                     .count();
+                return again;
+            }
+        }
     }
+    fit::judgeStructure(fit::residualStructure(final.model->region(), weighted, model,
+                                               best.params[fit::kBackground], figures.signalPeak,
+                                               noise),
+                        result);
     if (in.options.predictMeasurement) {
         result.model = fullFrame(in.measurement.height(), in.measurement.width(),
                                  final.model->region(), model, best.params[fit::kBackground]);

@@ -186,7 +186,7 @@ void ForwardModel::compute(const ParamVector& params, double* model,
     ws.maps.update(params, spatial);
     const SpatialMaps& maps = ws.maps;
     const TemporalState state{params[kBeat], params[kPhase], params[kCentreT], params[kWidth],
-                              context_.halfDelayPerBeat};
+                              context_.halfDelayPerBeat, context_.sech2Envelope};
     const KernelSet raw = sweepKernels(state, context_.frames, context_.shear, temporal);
     const BlurKernel blur = blurKernel(params[kBlur], blurRadius_);
     const KernelSet kernels = blurKernels(raw, blur, false, temporal);

@@ -51,6 +51,7 @@ struct ModelContext {
     double frameInterval = 2e-12;  // s
     // h = κ q: the arms' envelopes sit at c ∓ h frames (δt/2 = δω/(2C)); 0 when τ0 is unknown.
     double halfDelayPerBeat = 0;
+    bool sech2Envelope = false;  // ModelFitInput::envelope
     std::size_t sceneHeight = 0;
     std::size_t sceneWidth = 0;
     std::size_t measurementHeight = 0;

@@ -132,7 +132,9 @@ public:
 
 private:
     KernelSet kernelsAt(double beat) const {
-        TemporalState state{beat, 0.0, start_[kCentreT], start_[kWidth], context_.halfDelayPerBeat};
+        TemporalState state{beat,           0.0,
+                            start_[kCentreT], start_[kWidth],
+                            context_.halfDelayPerBeat, context_.sech2Envelope};
         return blurKernels(sweepKernels(state, context_.frames, context_.shear, false), blur_,
                            false, false);
     }

@@ -51,16 +51,34 @@ struct TimeFunctions {
     std::array<std::array<double, kTermCount>, 4> derivative{};  // [q, φ, c, τ][term]
 };
 
+// A field envelope g(x) of intensity FWHM `width`, with ∂ln g/∂x and ∂ln g/∂width.
+struct Envelope {
+    double value = 0;
+    double dx = 0;
+    double dWidth = 0;
+};
+
+Envelope envelopeAt(double x, double width, bool sech2) {
+    if (sech2) {
+        // sech²(x/T0) = 1/2 at x = T0 ln(1 + √2).
+        const double t0 = width / (2 * std::log(1 + std::numbers::sqrt2));
+        const double z = x / t0;
+        const double th = std::tanh(z);
+        return {1 / std::cosh(z), -th / t0, z * th / width};
+    }
+    const double b = 2 * std::numbers::ln2 / (width * width);
+    return {std::exp(-b * x * x), -2 * b * x, 2 * b * x * x / width};
+}
+
 TimeFunctions timeFunctions(double time, const TemporalState& s, bool withDerivatives) {
     TimeFunctions f;
-    const double b = 2 * std::numbers::ln2 / (s.width * s.width);
     const double h = s.halfDelayPerBeat * s.beat;
     const double u = time - s.centre;
-    const double lead = u + h;
-    const double lag = u - h;
-    const double arm1 = std::exp(-2 * b * lead * lead);
-    const double arm2 = std::exp(-2 * b * lag * lag);
-    const double cross = 2 * std::exp(-b * (lead * lead + lag * lag));
+    const Envelope g1 = envelopeAt(u + h, s.width, s.sech2);
+    const Envelope g2 = envelopeAt(u - h, s.width, s.sech2);
+    const double arm1 = g1.value * g1.value;
+    const double arm2 = g2.value * g2.value;
+    const double cross = 2 * g1.value * g2.value;
     const double psi = s.beat * u + s.phase;
     const double c = cross * std::cos(psi);
     const double sn = cross * std::sin(psi);
@@ -68,18 +86,17 @@ TimeFunctions timeFunctions(double time, const TemporalState& s, bool withDeriva
     if (!withDerivatives) return f;
 
     const double kappa = s.halfDelayPerBeat;
-    // q moves the beat phase (through u) and, via h = κq, the arms' envelopes.
-    const double crossDq = -4 * b * h * kappa;
-    f.derivative[0] = {-4 * b * lead * kappa * arm1, 4 * b * lag * kappa * arm2,
+    // q moves the beat phase (through u) and, via h = κq, the arms' envelopes (lead + κq,
+    // lag − κq); the centre moves both the other way; the width scales both.
+    const double crossDq = (g1.dx - g2.dx) * kappa;
+    f.derivative[0] = {2 * g1.dx * kappa * arm1, -2 * g2.dx * kappa * arm2,
                        crossDq * c - u * sn, crossDq * sn + u * c};
     f.derivative[1] = {0, 0, -sn, c};
-    const double crossDc = 4 * b * u;
-    f.derivative[2] = {4 * b * lead * arm1, 4 * b * lag * arm2, crossDc * c + s.beat * sn,
+    const double crossDc = -(g1.dx + g2.dx);
+    f.derivative[2] = {-2 * g1.dx * arm1, -2 * g2.dx * arm2, crossDc * c + s.beat * sn,
                        crossDc * sn - s.beat * c};
-    // ∂b/∂τ = −2b/τ.
-    const double crossDw = 2 * b * (lead * lead + lag * lag) / s.width;
-    f.derivative[3] = {4 * b * lead * lead / s.width * arm1, 4 * b * lag * lag / s.width * arm2,
-                       crossDw * c, crossDw * sn};
+    const double crossDw = g1.dWidth + g2.dWidth;
+    f.derivative[3] = {2 * g1.dWidth * arm1, 2 * g2.dWidth * arm2, crossDw * c, crossDw * sn};
     return f;
 }
 

@@ -20,6 +20,7 @@ struct TemporalState {
     double centre = 0;            // frames from the window centre
     double width = 20;            // intensity FWHM, frames
     double halfDelayPerBeat = 0;  // κ: the envelopes sit at centre ∓ κq
+    bool sech2 = false;           // field envelope sech(t/T0) instead of a Gaussian, same FWHM
 };
 
 // A set of 1-D kernels over row offsets d = firstOffset … firstOffset + taps − 1.

@@ -109,6 +109,7 @@ Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& in) {
         fit.geometry = {in.frames, in.shearPixelsPerFrame, in.frameInterval};
         fit.source = in.source;
         fit.noise = in.noise;
+        fit.envelope = in.envelope;
         if (rotation) {
             fit.start.omega = rotation->omega;
             // One petal pulls the reconstruction's centroid toward itself (several pixels);

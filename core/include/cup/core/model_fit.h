@@ -72,9 +72,16 @@ struct ModelFitOptions {
     // > 0: pixels at or above this (dark-subtracted ADU) are saturated and left out.
     double saturationAdu = 0;
     bool predictMeasurement = true;  // fill ModelFitResult::model
+    // A gradient in the light-free pixels (stray light) is fitted with a plane, taken out of
+    // the frame and the fit repeated; false: left in (and then the residual checks see it).
+    bool removeBackgroundGradient = true;
     // A shot's timeout_s: each Ceres solve stops when it passes (the caller checks it after).
     std::optional<std::chrono::steady_clock::time_point> deadline;
 };
+
+// The pulse's intensity envelope: a Gaussian (the chirped pulse of PHYSICS.md) or sech²
+// (a soliton-like oscillator's), of the same FWHM τ. Which one is the lab's config, not the fit's.
+enum class PulseEnvelopeShape { kGaussian, kSech2 };
 
 struct ModelFitInput {
     Image measurement;  // dark-subtracted raw frame, ADU, (H + round(s(B − 1))) × W
@@ -82,6 +89,7 @@ struct ModelFitInput {
     ModelFitGeometry geometry;
     LightSpringSource source;  // l1, l2, τ (start, or fixed); τ0 > 0 only adds the ±δt/2 offset
     ModelFitNoise noise;
+    PulseEnvelopeShape envelope = PulseEnvelopeShape::kGaussian;
     ModelFitStart start;
     ModelFitOptions options;
 };
@@ -132,7 +140,8 @@ struct ModelFitResult {
     std::string termination;  // how the last solve ended, in Ceres' words
     double seconds = 0;       // wall time of the whole fit
     std::vector<std::string> warnings;
-    // False when the fit failed or did not converge, χ²(ROI) > chi2Threshold, no petal pattern
+    // False when the fit failed or did not converge, χ²(ROI) > chi2Threshold, the residual
+    // has structure that noise does not explain (model_fit_structure.h), no petal pattern
     // was found, a parameter left its plausible range, Ω is aliased or its error is
     // undetermined: then Ω must not be reported as measured.
     bool trusted = false;

@@ -29,6 +29,7 @@ struct ShotAnalysisInput {
     double shearPixelsPerFrame = 1;
     double frameInterval = 2e-12;  // s
     ModelFitNoise noise;
+    PulseEnvelopeShape envelope = PulseEnvelopeShape::kGaussian;  // the source's, from config
     std::optional<double> psfSigmaPx;  // the calibrated sensor PSF
     double saturationAdu = 0;          // 0: none
     bool fit = true;                   // false: reconstruction route only
