@@ -15,6 +15,8 @@ add_executable(cup-bench
     src/lightspring_shot.cpp
     src/lightspring_matrix.cpp
     src/lightspring_matrix_command.cpp
+    src/effects_matrix.cpp
+    src/effects_command.cpp
 )
 target_link_libraries(cup-bench PRIVATE cup::bench_support cup::sim cup::core CLI11::CLI11
                       nlohmann_json::nlohmann_json cup::warnings)

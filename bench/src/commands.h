@@ -15,5 +15,6 @@ void addSciCommand(CLI::App& app, int* exitCode);
 void addCupCommand(CLI::App& app, int* exitCode);
 void addLightSpringCommand(CLI::App& app, int* exitCode);
 void addLightSpringMatrixCommand(CLI::App& app, int* exitCode);
+void addEffectsCommand(CLI::App& app, int* exitCode);
 
 }  // namespace cup::bench

@@ -154,6 +154,7 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     config.source.tau0 = source.tau0;
     config.source.ellipticity = o.ellipticity;
     config.sensor.peakPhotoelectrons = o.peakPhotoelectrons;
+    if (o.adjustWorld) o.adjustWorld(config);
     auto created = sim::World::create(config);
     if (!created) return fail(std::move(created).error());
     sim::World& world = *created;
@@ -245,6 +246,8 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     analysis.shearPixelsPerFrame = 1.0;
     analysis.frameInterval = frameInterval;
     analysis.noise = noise;
+    analysis.envelope =
+        o.sech2Envelope ? core::PulseEnvelopeShape::kSech2 : core::PulseEnvelopeShape::kGaussian;
     analysis.psfSigmaPx = calibration->psfSigmaPx;
     const float darkPeak = *std::max_element(calibration->dark.data(),
                                              calibration->dark.data() + calibration->dark.size());

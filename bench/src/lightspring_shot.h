@@ -3,6 +3,7 @@
 // prints and its tests check). Single-threaded use.
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,6 +38,10 @@ struct LightSpringOptions {
     int calibrationFrames = 8;
     int fitThreads = 2;
     bool json = false;
+    // Sets world keys the options above do not reach (cup-bench effects' instrument flaws);
+    // the measurement never sees what it set.
+    std::function<void(sim::WorldConfig&)> adjustWorld;
+    bool sech2Envelope = false;  // the lab's config says the pulse is sech², and the fit uses it
 };
 
 struct LightSpringOutcome {

@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
     cup::bench::addCupCommand(app, &exitCode);
     cup::bench::addLightSpringCommand(app, &exitCode);
     cup::bench::addLightSpringMatrixCommand(app, &exitCode);
+    cup::bench::addEffectsCommand(app, &exitCode);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -5,6 +5,7 @@ cup_add_test_executable(bench_tests bench-smoke
         cupctl_theory_test.cpp
         cup_command_test.cpp
         lightspring_matrix_test.cpp
+        effects_test.cpp
     LIBS cup::bench_support cup::core PkgConfig::MATIO nlohmann_json::nlohmann_json)
 add_dependencies(bench_tests cup-bench cupctl)
 
