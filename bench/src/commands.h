@@ -16,5 +16,6 @@ void addCupCommand(CLI::App& app, int* exitCode);
 void addLightSpringCommand(CLI::App& app, int* exitCode);
 void addLightSpringMatrixCommand(CLI::App& app, int* exitCode);
 void addPullsCommand(CLI::App& app, int* exitCode);
+void addEffectsCommand(CLI::App& app, int* exitCode);
 
 }  // namespace cup::bench

@@ -151,6 +151,7 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     config.source.tau0 = source.tau0;
     config.source.ellipticity = o.ellipticity;
     config.sensor.peakPhotoelectrons = o.peakPhotoelectrons;
+    if (o.adjustWorld) o.adjustWorld(config);
     auto created = sim::World::create(config);
     if (!created) return fail(std::move(created).error());
     sim::World& world = *created;
@@ -196,6 +197,8 @@ Expected<LightSpringOutcome> runLightSpringShot(const LightSpringOptions& o) {
     in.calibrations.darkPeakAdu = *std::max_element(calibration->dark.data(),
                                                     calibration->dark.data() + calibration->dark.size());
     in.source = source;
+    in.envelope =
+        o.sech2Envelope ? core::PulseEnvelopeShape::kSech2 : core::PulseEnvelopeShape::kGaussian;
     in.commandedDelay = units::fsToSeconds(o.delayFs);
     in.frames = config.geometry.frames;
     in.shearPixelsPerFrame = 1.0;

@@ -102,6 +102,7 @@ Expected<ShotProcessing> processShot(const ShotProcessingInput& in, const SolveC
     analysis.frameInterval = in.frameInterval;
     analysis.timeAxis = in.timeAxis;
     analysis.noise = noise;
+    analysis.envelope = in.envelope;
     analysis.psfSigmaPx = in.calibrations.psfSigmaPx;
     analysis.saturationAdu = saturationLevel(in.calibrations.darkPeakAdu);
     analysis.fitThreads = in.fitThreads;

@@ -56,7 +56,13 @@ Status readSource(const ConfigFields& f, SourceConfig& s) {
     CUP_TRY(f.read("random_ellipticity_axis", s.randomEllipticityAxis));
     CUP_TRY(readScaled(f, "petal_phase_deg", s.petalPhase, units::degToRad(1.0)));
     CUP_TRY(f.read("random_petal_phase", s.randomPetalPhase));
-    return readScaled(f, "trigger_jitter_ps", s.triggerJitter, units::kPicosecond);
+    CUP_TRY(readScaled(f, "trigger_jitter_ps", s.triggerJitter, units::kPicosecond));
+    CUP_TRY(f.readArray("arm_ellipticity", s.armEllipticity, -kAny, kAny));
+    CUP_TRY(f.read("wavefront_curvature_rad", s.wavefrontCurvature, -kAny, kAny));
+    std::string envelope = envelopeName(s.envelope);
+    CUP_TRY(f.readChoice("envelope", envelope, {"gaussian", "sech2"}));
+    s.envelope = envelope == "sech2" ? PulseEnvelope::kSech2 : PulseEnvelope::kGaussian;
+    return ok();
 }
 
 Status readSensorAndSweep(const ConfigFields& f, WorldConfig& c) {
@@ -128,7 +134,12 @@ Expected<WorldConfig> parseWorldConfig(const Json& world, const std::string& whe
                                       "sweep_speed_error",
                                       "sweep_nonlinearity",
                                       "sweep_jitter_rel",
-                                      "focus_row_offset_px"});
+                                      "focus_row_offset_px",
+                                      "arm_ellipticity",
+                                      "wavefront_curvature_rad",
+                                      "envelope",
+                                      "background_gradient",
+                                      "mcp_gain_nonuniformity"});
     if (!opened) return fail(std::move(opened).error());
     const ConfigFields& f = *opened;
     WorldConfig c;
@@ -143,6 +154,8 @@ Expected<WorldConfig> parseWorldConfig(const Json& world, const std::string& whe
     CUP_TRY(readOffset(f, "mask_registration_px", c.optics.maskRegistration));
     CUP_TRY(readScaled(f, "dmd_rotation_deg", c.optics.dmdRotation, units::degToRad(1.0)));
     CUP_TRY(f.read("dmd_magnification", c.optics.dmdMagnification, -kAny, kAny));
+    CUP_TRY(f.read("background_gradient", c.optics.backgroundGradient, -kAny, kAny));
+    CUP_TRY(f.read("mcp_gain_nonuniformity", c.sensor.mcpGainNonuniformity, -kAny, kAny));
     CUP_TRY(readSensorAndSweep(f, c));
     if (auto valid = validate(effectiveConfig(c)); !valid) {
         return fail(drivers::prefixField(std::move(valid).error(), where));
@@ -197,6 +210,11 @@ Json worldConfigToJson(const WorldConfig& c) {
         {"sweep_nonlinearity", c.sweep.nonlinearity},
         {"sweep_jitter_rel", c.sweep.jitterRel},
         {"focus_row_offset_px", c.sweep.focusRowOffsetPx},
+        {"arm_ellipticity", Json::array({s.armEllipticity[0], s.armEllipticity[1]})},
+        {"wavefront_curvature_rad", s.wavefrontCurvature},
+        {"envelope", envelopeName(s.envelope)},
+        {"background_gradient", c.optics.backgroundGradient},
+        {"mcp_gain_nonuniformity", c.sensor.mcpGainNonuniformity},
     };
 }
 

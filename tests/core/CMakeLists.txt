@@ -16,6 +16,7 @@ cup_add_test_executable(core_tests unit
         calibration_test.cpp
         mask_affine_calibration_test.cpp
         model_fit_test.cpp
+        model_fit_structure_test.cpp
         shot_analysis_test.cpp
         sweep_fit_test.cpp
         photon_transfer_test.cpp

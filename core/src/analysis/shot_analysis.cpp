@@ -118,6 +118,7 @@ Expected<ShotAnalysis> analyzeShot(const ShotAnalysisInput& in) {
         fit.timeAxis = in.timeAxis;
         fit.source = in.source;
         fit.noise = in.noise;
+        fit.envelope = in.envelope;
         if (rotation) {
             fit.start.omega = rotation->omega;
             // One petal pulls the reconstruction's centroid toward itself (several pixels);

@@ -31,6 +31,7 @@ struct ShotAnalysisInput {
     double frameInterval = 2e-12;  // s
     std::optional<TimeAxis> timeAxis;  // calibrate.sweep's; unset: the nominal s and Δt_f
     ModelFitNoise noise;
+    PulseEnvelopeShape envelope = PulseEnvelopeShape::kGaussian;  // the source's, from config
     std::optional<double> psfSigmaPx;  // the calibrated sensor PSF
     double saturationAdu = 0;          // 0: none
     bool fit = true;                   // false: reconstruction route only

@@ -47,6 +47,7 @@ struct ShotProcessingInput {
     const Image* measurement = nullptr;  // dark-subtracted raw frame, ADU
     ShotCalibrations calibrations;
     LightSpringSource source;
+    PulseEnvelopeShape envelope = PulseEnvelopeShape::kGaussian;  // the source's, from config
     double commandedDelay = 0;  // s
     std::size_t frames = 32;
     double shearPixelsPerFrame = 1;
