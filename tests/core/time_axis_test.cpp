@@ -151,7 +151,7 @@ TEST(TimeAxisCalibration, RejectsInputItCannotUseNamingIt) {
         auto r = calibrateTimeAxis(in);
         if (r) return std::string("accepted");
         auto it = r.error().data.find("field");
-        return it == r.error().data.end() ? std::string() : toString(it->second);
+        return it == r.error().data.end() ? std::string() : cup::toString(it->second);
     };
     TimeAxisCalibrationInput in = calibrationFrames(Truth{}, 1, false);
     TimeAxisCalibrationInput c = in;
