@@ -147,7 +147,15 @@ class Sweep : public SweepTest {};
 
 // Slow: the longest sweep of the suite (154 s under the sanitizers); the other sweep tests take
 // the same paths there.
-TEST_F(Sweep, SlowEveryPointIsOnDiskWhenItsEventArrivesAndTheFitFollows) {
+// Calibrated as a lab is before a sweep: without a dark frame the sensor's offset counts as
+// light in the noise model, a shot's χ² can fall below the trust gate's floor, and the line
+// would rightly leave that point out.
+class CalibratedSweep : public SweepTest {
+public:
+    CalibratedSweep() : SweepTest(Json::object(), true) {}
+};
+
+TEST_F(CalibratedSweep, SlowEveryPointIsOnDiskWhenItsEventArrivesAndTheFitFollows) {
     const std::vector<double> delays{-40, -20, 0, 20, 40};
     const std::string id = start({{"delays_fs", delays}, {"iterations", 10}});
     ASSERT_FALSE(id.empty());
@@ -189,7 +197,18 @@ TEST_F(Sweep, SlowEveryPointIsOnDiskWhenItsEventArrivesAndTheFitFollows) {
                             "residuals_deg_per_ps", "reduced_chi2", "points", "left_out"}) {
         EXPECT_TRUE(fit.contains(key)) << key << " in " << fit.dump();
     }
-    EXPECT_EQ(fit["points"], 5) << "every shot of the default world is a trusted fit: " << fit["left_out"];
+    std::string untrusted;
+    for (const auto& out : fit["left_out"]) {
+        for (const auto& shotId : out["shot_ids"]) {
+            auto shot = client_.call("shot.get", {{"shot_id", shotId}});
+            if (shot) {
+                untrusted += '\n';
+                untrusted += (*shot)["analysis"].dump();
+            }
+        }
+    }
+    EXPECT_EQ(fit["points"], 5) << "every shot of the default world is a trusted fit: " << fit["left_out"]
+                                << untrusted;
     EXPECT_EQ(fit["residuals_deg_per_ps"].size(), 5u);
     ASSERT_TRUE(s["plot"].is_string()) << "the Ω-vs-δt picture, drawn when the run ended";
     EXPECT_GT(std::filesystem::file_size(s["plot"].get<std::string>()), 1000u);
