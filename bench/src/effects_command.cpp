@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "command_support.h"
 #include "commands.h"
 #include "effects_matrix.h"
 
@@ -25,20 +26,6 @@ struct EffectsCommandOptions {
     bool json = false;
     bool quiet = false;
 };
-
-std::vector<std::string> split(const std::string& text) {
-    std::vector<std::string> names;
-    std::stringstream in(text);
-    std::string name;
-    while (std::getline(in, name, ',')) {
-        if (!name.empty()) names.push_back(name);
-    }
-    return names;
-}
-
-nlohmann::json number(double v) {
-    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
-}
 
 nlohmann::json rowJson(const EffectRow& r) {
     nlohmann::json shots = nlohmann::json::array();
@@ -67,7 +54,7 @@ void printTable(const std::vector<EffectRow>& rows, const EffectsCommandOptions&
     const EffectOptions& o = c.effects;
     std::printf("instrument effects: %zu cases (%s) × %d seeds (from %llu), %dx%d × %d frames, "
                 "%s %d iterations; |error| of the fit's Ω against theory\n",
-                split(c.cases).size(), c.cases.c_str(), o.seeds,
+                splitNames(c.cases).size(), c.cases.c_str(), o.seeds,
                 static_cast<unsigned long long>(o.firstSeed), o.base.size, o.base.size,
                 o.base.frames, o.base.algorithm.c_str(), o.base.iterations);
     std::printf("%-24s %-13s %8s %8s %9s %11s  %s\n", "effect", "magnitude", "|err| %", "max %",
@@ -84,8 +71,8 @@ void printTable(const std::vector<EffectRow>& rows, const EffectsCommandOptions&
 
 int runCommand(const EffectsCommandOptions& c) {
     EffectOptions o = c.effects;
-    o.cases = split(c.cases);
-    o.effects = split(c.only);
+    o.cases = splitNames(c.cases);
+    o.effects = splitNames(c.only);
     auto progress = [&](const EffectRow& r, const EffectShot& s) {
         if (c.quiet) return;
         std::fprintf(stderr, "  %s %s %s seed %llu: %s fit %+.3f %% χ² %.3f\n",

@@ -116,13 +116,9 @@ Expected<std::vector<EffectRow>> runEffects(
         row.level = l;
         for (const MatrixCase* spec : cases) {
             for (int k = 0; k < options.seeds; ++k) {
-                LightSpringOptions o = options.base;
-                o.l1 = spec->l1;
-                o.l2 = spec->l2;
-                o.delayFs = spec->delayFs;
-                o.tauPs = spec->tauPs;
-                o.tau0Fs = spec->tau0Fs;
-                o.peakPhotoelectrons = spec->peakPhotoelectrons;
+                LightSpringOptions o = optionsFor(*spec, options.base);
+                // The effect under test shapes the beam, not the case.
+                o.ellipticity = options.base.ellipticity;
                 o.seed = options.firstSeed + static_cast<std::uint64_t>(k);
                 o.adjustWorld = l->apply;
                 o.sech2Envelope = l->sech2InConfig;

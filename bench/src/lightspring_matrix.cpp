@@ -103,6 +103,17 @@ void summarizeCase(MatrixCaseResult& r) {
 
 }  // namespace
 
+LightSpringOptions optionsFor(const MatrixCase& spec, LightSpringOptions base) {
+    base.l1 = spec.l1;
+    base.l2 = spec.l2;
+    base.delayFs = spec.delayFs;
+    base.tauPs = spec.tauPs;
+    base.tau0Fs = spec.tau0Fs;
+    base.ellipticity = spec.ellipticity;
+    base.peakPhotoelectrons = spec.peakPhotoelectrons;
+    return base;
+}
+
 const std::vector<MatrixCase>& defaultMatrix() {
     // Delays: the beat turns δω·Δt_f = C·δt·Δt_f per frame whatever the charges, so the
     // aliasing limit (π per frame) sits at δt ≈ 1090 fs for the default source (τ 40 ps,
@@ -170,14 +181,7 @@ Expected<std::vector<MatrixCaseResult>> runLightSpringMatrix(
         MatrixCaseResult r;
         r.spec = spec;
         for (int k = 0; k < options.seeds; ++k) {
-            LightSpringOptions o = options.base;
-            o.l1 = spec.l1;
-            o.l2 = spec.l2;
-            o.delayFs = spec.delayFs;
-            o.tauPs = spec.tauPs;
-            o.tau0Fs = spec.tau0Fs;
-            o.ellipticity = spec.ellipticity;
-            o.peakPhotoelectrons = spec.peakPhotoelectrons;
+            LightSpringOptions o = optionsFor(spec, options.base);
             o.seed = options.firstSeed + static_cast<std::uint64_t>(k);
             auto outcome = runLightSpringShot(o);
             if (!outcome) return fail(std::move(outcome).error());

@@ -32,6 +32,9 @@ struct MatrixCase {
 // The full matrix, in the order it is printed.
 const std::vector<MatrixCase>& defaultMatrix();
 
+// `base` with the case's source, delay, beam and photon budget (seed and the rest as given).
+LightSpringOptions optionsFor(const MatrixCase& spec, LightSpringOptions base);
+
 struct MatrixShot {
     std::uint64_t seed = 0;
     LightSpringOutcome outcome;

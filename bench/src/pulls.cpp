@@ -82,14 +82,7 @@ Expected<std::vector<PullShot>> runPulls(const PullsOptions& options,
     std::vector<PullShot> shots;
     for (int k = 0; k < options.seeds; ++k) {
         const MatrixCase& spec = (*cases)[static_cast<std::size_t>(k) % cases->size()];
-        LightSpringOptions o = options.base;
-        o.l1 = spec.l1;
-        o.l2 = spec.l2;
-        o.delayFs = spec.delayFs;
-        o.tauPs = spec.tauPs;
-        o.tau0Fs = spec.tau0Fs;
-        o.ellipticity = spec.ellipticity;
-        o.peakPhotoelectrons = spec.peakPhotoelectrons;
+        LightSpringOptions o = optionsFor(spec, options.base);
         o.seed = options.firstSeed + static_cast<std::uint64_t>(k);
         o.maskSeed = options.maskSeedOffset + o.seed;
         const auto begun = std::chrono::steady_clock::now();

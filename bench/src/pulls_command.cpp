@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "command_support.h"
 #include "commands.h"
 #include "pulls.h"
 
@@ -26,20 +27,6 @@ struct PullsCommandOptions {
     bool json = false;
     bool quiet = false;
 };
-
-nlohmann::json number(double v) {
-    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
-}
-
-std::vector<std::string> splitNames(const std::string& text) {
-    std::vector<std::string> names;
-    std::stringstream in(text);
-    std::string name;
-    while (std::getline(in, name, ',')) {
-        if (!name.empty()) names.push_back(name);
-    }
-    return names;
-}
 
 nlohmann::json shotJson(const PullShot& p) {
     return {{"case", p.caseName},
