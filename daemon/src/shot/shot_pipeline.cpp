@@ -464,10 +464,11 @@ Expected<ShotResult> ShotPipeline::takeShot(const ShotParams& params, JobContext
     if (result.file) {
         // The file was written before its own save time was known: shot.get serves the summary
         // as shot.done carries it (the file's copy lacks only timings_ms.save and total).
-        store_->amendSummary(shot.shotId, toJson(result));
+        const Json summary = toJson(result);
+        store_->amendSummary(shot.shotId, summary);
         // The pictures are drawn on the picture thread, from what this shot no longer needs.
         if (pictures_ != nullptr) {
-            pictures_->submit({shot.shotId, toJson(result), std::move(shot.cube),
+            pictures_->submit({shot.shotId, summary, std::move(shot.cube),
                                std::move(shot.measurement), shot.timesPs, shot.anglesDeg});
         }
     }
